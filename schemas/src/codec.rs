@@ -1,0 +1,159 @@
+//! The wire codec: serde + bincode 2.0.1, fixed-width little-endian integers, and the envelope
+//! every payload travels in.
+//!
+//! ```text
+//! Envelope (bincode, fixint LE)
+//!   schema_version u32 | session string | sender string | topic string | tick u64 |
+//!   sim_time_ns u64 | flags u32 | payload vec<u8>  (the bincode bytes of the sample type)
+//! ```
+//! Decoding never panics: garbage, truncation, trailing bytes and a foreign schema version are
+//! each a [`CodecError`] variant.
+
+use serde::{de::DeserializeOwned, Deserialize, Serialize};
+
+use crate::describe::Describe;
+
+/// The schema version carried by every envelope. Bump it when any type's layout changes.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// Upper bound on an encoded envelope; anything larger is rejected before decoding.
+pub const MAX_SAMPLE_BYTES: usize = 1 << 20;
+
+/// Envelope flag: the sender asks the clock to end the run after this tick (e.g. the
+/// supervisor's end of mission).
+pub const FLAG_END_OF_RUN: u32 = 1;
+
+fn config() -> impl bincode::config::Config {
+    bincode::config::standard()
+        .with_little_endian()
+        .with_fixed_int_encoding()
+        .with_limit::<MAX_SAMPLE_BYTES>()
+}
+
+/// Why bytes did not decode into a sample.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CodecError {
+    #[error("sample of {len} bytes exceeds the {max}-byte limit")]
+    Oversized { len: usize, max: usize },
+    #[error("truncated: {0}")]
+    Truncated(String),
+    #[error("does not decode: {0}")]
+    Garbage(String),
+    #[error("{extra} trailing bytes after a complete {what}")]
+    TrailingBytes { what: &'static str, extra: usize },
+    #[error("schema version {found}, this build speaks version {expected}")]
+    WrongVersion { found: u32, expected: u32 },
+    #[error("does not encode: {0}")]
+    Encode(String),
+}
+
+fn decode_err(e: bincode::error::DecodeError) -> CodecError {
+    match e {
+        bincode::error::DecodeError::UnexpectedEnd { .. } => CodecError::Truncated(e.to_string()),
+        other => CodecError::Garbage(other.to_string()),
+    }
+}
+
+/// Encodes any serde value with floe's bincode configuration.
+pub fn encode<T: Serialize>(value: &T) -> Result<Vec<u8>, CodecError> {
+    bincode::serde::encode_to_vec(value, config()).map_err(|e| CodecError::Encode(e.to_string()))
+}
+
+/// Decodes a complete value; trailing bytes are an error.
+pub fn decode<T: DeserializeOwned>(bytes: &[u8], what: &'static str) -> Result<T, CodecError> {
+    if bytes.len() > MAX_SAMPLE_BYTES {
+        return Err(CodecError::Oversized {
+            len: bytes.len(),
+            max: MAX_SAMPLE_BYTES,
+        });
+    }
+    let (value, used) =
+        bincode::serde::decode_from_slice::<T, _>(bytes, config()).map_err(decode_err)?;
+    if used != bytes.len() {
+        return Err(CodecError::TrailingBytes {
+            what,
+            extra: bytes.len() - used,
+        });
+    }
+    Ok(value)
+}
+
+/// A type that travels on the bus: its name, the participant that sends it and its topic.
+pub trait BusSample: Serialize + DeserializeOwned + Describe {
+    /// The type name, as in the schema description.
+    const NAME: &'static str;
+    /// The participant that publishes it (second-to-last key segment).
+    const SENDER: &'static str;
+    /// The topic (last key segment).
+    const TOPIC: &'static str;
+    /// How often it is published.
+    const RATE: &'static str;
+}
+
+/// The schema name carried in Zenoh's encoding field: `floe.<Type>.v<version>`.
+pub fn encoding_schema(type_name: &str) -> String {
+    format!("floe.{type_name}.v{SCHEMA_VERSION}")
+}
+
+/// The key expression of a topic: `floe/<session>/<participant>/<topic>`.
+pub fn key(session: &str, participant: &str, topic: &str) -> String {
+    format!("floe/{session}/{participant}/{topic}")
+}
+
+/// The envelope around every payload on the bus.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Envelope {
+    /// [`SCHEMA_VERSION`] of the sender.
+    pub schema_version: u32,
+    /// The session (run) this sample belongs to; also the second key segment.
+    pub session: String,
+    /// The participant that sent it.
+    pub sender: String,
+    /// The topic it was sent on.
+    pub topic: String,
+    /// The lockstep tick it belongs to.
+    pub tick: u64,
+    /// Sim time of the tick, integer nanoseconds (tick × Δt, never a float sum).
+    pub sim_time_ns: u64,
+    /// Bit flags ([`FLAG_END_OF_RUN`]).
+    pub flags: u32,
+    /// The bincode bytes of the sample type.
+    pub payload: Vec<u8>,
+}
+
+impl Envelope {
+    /// Encodes the envelope.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, CodecError> {
+        encode(self)
+    }
+
+    /// Decodes an envelope and checks its schema version (the first four bytes are read first,
+    /// so a foreign version is reported as such even when the rest would not decode).
+    pub fn from_bytes(bytes: &[u8]) -> Result<Envelope, CodecError> {
+        if bytes.len() > MAX_SAMPLE_BYTES {
+            return Err(CodecError::Oversized {
+                len: bytes.len(),
+                max: MAX_SAMPLE_BYTES,
+            });
+        }
+        if bytes.len() < 4 {
+            return Err(CodecError::Truncated(format!(
+                "{} bytes, an envelope starts with a 4-byte schema version",
+                bytes.len()
+            )));
+        }
+        let version = u32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]);
+        if version != SCHEMA_VERSION {
+            return Err(CodecError::WrongVersion {
+                found: version,
+                expected: SCHEMA_VERSION,
+            });
+        }
+        decode(bytes, "envelope")
+    }
+
+    /// Decodes the payload as `T`.
+    pub fn open<T: BusSample>(&self) -> Result<T, CodecError> {
+        decode(&self.payload, T::NAME)
+    }
+}

@@ -1,0 +1,258 @@
+//! Transport-independent lockstep bookkeeping: the sample store a participant reads its inputs
+//! from, the per-tick collector the clock completes ticks with, and the run summary.
+
+use std::collections::BTreeMap;
+
+use floe_schemas::FLAG_END_OF_RUN;
+
+use crate::{input_tick, BusError, InputSpec, Roster};
+
+/// What happened when a sample was offered to a store.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Offer {
+    /// New sample, kept.
+    Kept,
+    /// The same bytes again (a repeat or late duplicate): harmless, ignored.
+    Duplicate,
+    /// Older than anything still needed: ignored.
+    Stale,
+}
+
+/// Samples a participant has received, keyed by sender, topic and tick.
+#[derive(Debug, Default)]
+pub struct SampleStore {
+    by_input: BTreeMap<(String, String), BTreeMap<u64, Vec<u8>>>,
+    /// Ticks below this have been consumed and pruned.
+    floor: u64,
+}
+
+impl SampleStore {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Offers a sample; two different payloads for one (sender, topic, tick) are a conflict.
+    pub fn offer(&mut self, sender: &str, topic: &str, tick: u64, payload: &[u8]) -> Result<Offer, BusError> {
+        if tick < self.floor {
+            return Ok(Offer::Stale);
+        }
+        let slot = self
+            .by_input
+            .entry((sender.to_string(), topic.to_string()))
+            .or_default();
+        match slot.get(&tick) {
+            Some(existing) if existing == payload => Ok(Offer::Duplicate),
+            Some(_) => Err(BusError::Conflict {
+                sender: sender.to_string(),
+                topic: topic.to_string(),
+                tick,
+            }),
+            None => {
+                slot.insert(tick, payload.to_vec());
+                Ok(Offer::Kept)
+            }
+        }
+    }
+
+    /// The payloads of `inputs` at tick `k`, or None while one is still missing.
+    pub fn gather<'a>(&'a self, roster: &Roster, inputs: &[InputSpec], k: u64) -> Option<Vec<Option<&'a [u8]>>> {
+        let mut out = Vec::with_capacity(inputs.len());
+        for i in inputs {
+            let every = roster.get(&i.from).map(|p| p.every).unwrap_or(1);
+            match input_tick(k, every, i.delayed) {
+                None => out.push(None),
+                Some(t) => {
+                    let v = self
+                        .by_input
+                        .get(&(i.from.clone(), i.topic.clone()))
+                        .and_then(|m| m.get(&t))?;
+                    out.push(Some(v.as_slice()));
+                }
+            }
+        }
+        Some(out)
+    }
+
+    /// Drops samples no longer needed once tick `k` is done (keeps the latest of each input,
+    /// which a slower-rate or delayed edge may still read).
+    pub fn prune_before(&mut self, k: u64) {
+        for m in self.by_input.values_mut() {
+            let keep_from = m.range(..=k).next_back().map(|(t, _)| *t).unwrap_or(0);
+            let newer = m.split_off(&keep_from);
+            *m = newer;
+        }
+        self.floor = self.floor.max(k);
+    }
+}
+
+/// One sample as the clock and observers see it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TickSample {
+    pub sender: String,
+    pub topic: String,
+    /// Zenoh encoding schema (`floe.<Type>.v<N>`), or the type name in-process.
+    pub encoding: String,
+    pub flags: u32,
+    pub payload: Vec<u8>,
+}
+
+/// Every sample of one complete tick, keyed by `participant/topic` (sorted).
+pub type TickSamples = BTreeMap<String, TickSample>;
+
+/// Receives every complete tick, in order (the bus log, the recorder, the report writer).
+pub trait TickSink {
+    fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples);
+}
+
+/// A sink that does nothing.
+pub struct NullSink;
+impl TickSink for NullSink {
+    fn on_tick(&mut self, _: u64, _: u64, _: &TickSamples) {}
+}
+
+/// Counters of samples the clock rejected without ending the run.
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Rejections {
+    /// From a sender that is not in the roster.
+    pub unknown_sender: u64,
+    /// Carrying another session id.
+    pub foreign_session: u64,
+    /// Envelope sender or topic does not match the key it came on.
+    pub mismatched_key: u64,
+    /// Repeats of a sample already received (identical bytes).
+    pub duplicates: u64,
+    /// For a tick already completed.
+    pub stale: u64,
+    /// For a tick beyond the clock's grant.
+    pub ahead_of_grant: u64,
+}
+
+impl Rejections {
+    pub fn total(&self) -> u64 {
+        self.unknown_sender
+            + self.foreign_session
+            + self.mismatched_key
+            + self.duplicates
+            + self.stale
+            + self.ahead_of_grant
+    }
+}
+
+/// How a run ended, with what it produced up to then.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RunSummary {
+    /// Last complete tick (None when not even tick 0 completed).
+    pub last_tick: Option<u64>,
+    /// Hex SHA-256 over every sample of complete ticks.
+    pub digest: String,
+    /// Samples in the digest.
+    pub samples: u64,
+    /// True when a participant asked to end the run (FLAG_END_OF_RUN).
+    pub ended_by_flag: bool,
+    /// Rejected foreign or repeated samples.
+    pub rejections: Rejections,
+    /// Wall time from the first grant to the last complete tick [s] (not deterministic; not
+    /// part of the digest).
+    pub ticks_wall_s: f64,
+}
+
+/// Collects samples per tick and completes ticks in order (used by the clock and in-process).
+pub struct TickCollector {
+    pending: BTreeMap<u64, TickSamples>,
+    /// Next tick to complete.
+    pub next: u64,
+    /// Last tick the run may have (inclusive).
+    pub final_tick: u64,
+    pub digest: crate::RunDigest,
+    pub ended_by_flag: bool,
+    pub dt_ns: u64,
+    /// When tick 0 was granted.
+    pub started: Option<std::time::Instant>,
+}
+
+impl TickCollector {
+    pub fn new(final_tick: u64, dt_ns: u64) -> Self {
+        TickCollector {
+            pending: BTreeMap::new(),
+            next: 0,
+            final_tick,
+            digest: crate::RunDigest::new(),
+            ended_by_flag: false,
+            dt_ns,
+            started: None,
+        }
+    }
+
+    /// True once every tick up to the final one completed.
+    pub fn finished(&self) -> bool {
+        self.next > self.final_tick
+    }
+
+    /// Adds a sample (tick must be ≥ `next`); identical repeats are duplicates.
+    pub fn add(&mut self, tick: u64, sample: TickSample) -> Result<Offer, BusError> {
+        if tick < self.next {
+            return Ok(Offer::Stale);
+        }
+        let key = format!("{}/{}", sample.sender, sample.topic);
+        let slot = self.pending.entry(tick).or_default();
+        match slot.get(&key) {
+            Some(s) if s.payload == sample.payload && s.flags == sample.flags => Ok(Offer::Duplicate),
+            Some(_) => Err(BusError::Conflict {
+                sender: sample.sender,
+                topic: sample.topic,
+                tick,
+            }),
+            None => {
+                slot.insert(key, sample);
+                Ok(Offer::Kept)
+            }
+        }
+    }
+
+    /// The (sender, topic) pairs still missing for tick `next`.
+    pub fn missing(&self, roster: &Roster) -> Vec<(String, String)> {
+        let have = self.pending.get(&self.next);
+        roster
+            .expected_outputs(self.next)
+            .into_iter()
+            .filter(|(p, t)| have.is_none_or(|h| !h.contains_key(&format!("{p}/{t}"))))
+            .collect()
+    }
+
+    /// Completes every tick that has all its samples; returns how many completed.
+    pub fn complete(&mut self, roster: &Roster, sink: &mut dyn TickSink) -> usize {
+        let mut n = 0;
+        while !self.finished() && self.missing(roster).is_empty() {
+            let tick = self.next;
+            let samples = self.pending.remove(&tick).unwrap_or_default();
+            let for_digest: BTreeMap<String, (u32, Vec<u8>)> = samples
+                .iter()
+                .map(|(k, s)| (k.clone(), (s.flags, s.payload.clone())))
+                .collect();
+            self.digest.absorb_tick(tick, &for_digest);
+            sink.on_tick(tick, tick * self.dt_ns, &samples);
+            if samples.values().any(|s| s.flags & FLAG_END_OF_RUN != 0) && tick < self.final_tick {
+                self.final_tick = tick;
+                self.ended_by_flag = true;
+            }
+            self.next += 1;
+            n += 1;
+        }
+        // Anything collected beyond the end of the run is not part of it.
+        let beyond = self.final_tick;
+        self.pending.retain(|t, _| *t <= beyond);
+        n
+    }
+
+    /// The summary so far.
+    pub fn summary(&self, rejections: &Rejections) -> RunSummary {
+        RunSummary {
+            last_tick: self.next.checked_sub(1),
+            digest: self.digest.hex(),
+            samples: self.digest.samples(),
+            ended_by_flag: self.ended_by_flag,
+            rejections: rejections.clone(),
+            ticks_wall_s: self.started.map(|t| t.elapsed().as_secs_f64()).unwrap_or(0.0),
+        }
+    }
+}

@@ -1,0 +1,82 @@
+//! The in-process transport: every participant in one process, stepped in causal order, no
+//! Zenoh. It hands each participant exactly the bytes the Zenoh transport would, so a run's
+//! digest is the same on both (fast, for tests and Monte Carlo sweeps).
+
+use floe_schemas::encoding_schema;
+
+use crate::{
+    BusError, Inputs, Participant, Rejections, Roster, RunSummary, SampleStore, TickCollector, TickSample,
+    TickSink,
+};
+
+/// Runs ticks 0..=`last_tick` (or until a participant sets FLAG_END_OF_RUN).
+/// `participants` are in roster order. On failure the summary covers the complete ticks.
+pub fn run_in_process(
+    roster: &Roster,
+    participants: &mut [Box<dyn Participant>],
+    last_tick: u64,
+    dt_ns: u64,
+    sink: &mut dyn TickSink,
+) -> Result<RunSummary, (BusError, RunSummary)> {
+    roster.validate().map_err(|e| (e, TickCollector::new(0, dt_ns).summary(&Rejections::default())))?;
+    assert_eq!(participants.len(), roster.participants.len(), "one participant per roster entry");
+    let mut store = SampleStore::new();
+    let mut collector = TickCollector::new(last_tick, dt_ns);
+    let none = Rejections::default();
+    let mut k = 0u64;
+    collector.started = Some(std::time::Instant::now());
+    while k <= collector.final_tick {
+        for (spec, part) in roster.participants.iter().zip(participants.iter_mut()) {
+            if k % spec.every != 0 {
+                continue;
+            }
+            let outputs = {
+                let payloads = store.gather(roster, &spec.inputs, k).ok_or_else(|| {
+                    let missing = spec.inputs.iter().map(|i| format!("{}/{}", i.from, i.topic)).collect::<Vec<_>>();
+                    (
+                        BusError::ParticipantFailed {
+                            participant: spec.name.clone(),
+                            tick: k,
+                            reason: format!("inputs not available: {}", missing.join(", ")),
+                        },
+                        collector.summary(&none),
+                    )
+                })?;
+                let inputs = Inputs { specs: &spec.inputs, payloads: &payloads };
+                part.step(k, k * dt_ns, &inputs).map_err(|e| {
+                    (
+                        BusError::ParticipantFailed { participant: spec.name.clone(), tick: k, reason: e.to_string() },
+                        collector.summary(&none),
+                    )
+                })?
+            };
+            for topic in &spec.outputs {
+                if !outputs.iter().any(|o| &o.topic == topic) {
+                    return Err((
+                        BusError::MissingOutput { participant: spec.name.clone(), topic: topic.clone(), tick: k },
+                        collector.summary(&none),
+                    ));
+                }
+            }
+            for o in outputs {
+                store.offer(&spec.name, &o.topic, k, &o.payload).map_err(|e| (e, collector.summary(&none)))?;
+                collector
+                    .add(
+                        k,
+                        TickSample {
+                            sender: spec.name.clone(),
+                            topic: o.topic,
+                            encoding: encoding_schema(o.type_name),
+                            flags: o.flags,
+                            payload: o.payload,
+                        },
+                    )
+                    .map_err(|e| (e, collector.summary(&none)))?;
+            }
+        }
+        collector.complete(roster, sink);
+        store.prune_before(k);
+        k += 1;
+    }
+    Ok(collector.summary(&none))
+}

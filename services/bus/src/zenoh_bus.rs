@@ -1,0 +1,644 @@
+//! The Zenoh transport: each participant its own process, the clock in the `floe` process.
+//!
+//! Protocol (the Python helper implements the same):
+//! 1. **Join.** Every process declares its subscribers, then the liveliness token
+//!    `floe/<s>/<name>/alive`. When it has seen the `alive` token of every roster member and of
+//!    the clock, it declares `floe/<s>/<name>/ready`. A token declared after the subscribers
+//!    travels behind them on the same link, so once A sees B's token, B's subscriptions are
+//!    known to A and nothing A publishes to B is lost. The clock starts tick 0 only when every
+//!    member is ready (bounded by the join timeout; the error lists who is missing).
+//! 2. **Ticks.** The clock publishes a [`StepGrant`] on `floe/<s>/clock/step` allowing ticks up
+//!    to `through_tick` (a sliding window). A participant computes tick k once it is granted and
+//!    every input the roster prescribes for k has arrived, then publishes its outputs for k.
+//!    All lockstep traffic uses congestion control *Block* and express delivery. Samples are
+//!    keyed by tick, so repeats and late duplicates are harmless.
+//! 3. **Completion.** The clock subscribes to `floe/<s>/**`, completes ticks in order (a tick
+//!    is complete when every scheduled participant published every declared output), feeds
+//!    them to the digest and the sinks, and ends the run at the last tick or after a tick that
+//!    carries FLAG_END_OF_RUN, by publishing a `Finished` grant.
+//! 4. **Failure.** A member's `alive` token disappearing (process exit, kill), a tick that does
+//!    not complete within the tick timeout (a frozen participant), a sample on a member's key
+//!    that does not decode or has another schema version, or two different payloads for one
+//!    tick end the run with a [`BusError`] naming the participant and tick; the clock then
+//!    publishes a `Failed` grant and participants exit. Samples from unknown senders, other
+//!    sessions, or mismatched keys are rejected and counted, never used.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
+use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
+use std::time::{Duration, Instant};
+
+use floe_schemas::{encode, encoding_schema, BusSample, ClockState, Envelope, StepGrant, SCHEMA_VERSION};
+use zenoh::bytes::Encoding;
+use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
+use zenoh::Wait;
+
+use crate::{
+    BusError, Inputs, Offer, Participant, Rejections, Roster, RunSummary, SampleStore, TickCollector, TickSample,
+    TickSink,
+};
+
+/// How a process reaches the bus.
+#[derive(Debug, Clone)]
+pub struct BusOptions {
+    /// Session id: the second key segment; isolates concurrent runs.
+    pub session: String,
+    /// A standard Zenoh JSON5 config file (e.g. client mode against a router). When set,
+    /// `listen`/`connect` below are only applied if non-empty.
+    pub zenoh_config: Option<PathBuf>,
+    /// Endpoints to listen on (default: the loopback, an ephemeral port).
+    pub listen: Vec<String>,
+    /// Endpoints to connect to (default: the clock's loopback endpoint).
+    pub connect: Vec<String>,
+    /// Bound on the wait for every member before tick 0.
+    pub join_timeout: Duration,
+    /// Bound on the wait for one tick.
+    pub tick_timeout: Duration,
+}
+
+/// The name the clock uses on the bus.
+pub const CLOCK: &str = "clock";
+
+fn zerr(e: impl std::fmt::Display) -> BusError {
+    BusError::Zenoh(e.to_string())
+}
+
+/// Opens a Zenoh session: peer mode on the loopback with multicast scouting off, unless a
+/// config file says otherwise.
+pub fn open_session(opts: &BusOptions) -> Result<zenoh::Session, BusError> {
+    let mut config = match &opts.zenoh_config {
+        Some(path) => zenoh::Config::from_file(path)
+            .map_err(|e| BusError::Zenoh(format!("zenoh config {}: {e}", path.display())))?,
+        None => {
+            let mut c = zenoh::Config::default();
+            c.insert_json5("mode", "\"peer\"").map_err(zerr)?;
+            c.insert_json5("scouting/multicast/enabled", "false").map_err(zerr)?;
+            c.insert_json5("scouting/gossip/enabled", "true").map_err(zerr)?;
+            let listen = if opts.listen.is_empty() {
+                vec!["tcp/127.0.0.1:0".to_string()]
+            } else {
+                opts.listen.clone()
+            };
+            c.insert_json5("listen/endpoints", &json_list(&listen)).map_err(zerr)?;
+            c
+        }
+    };
+    if opts.zenoh_config.is_some() && !opts.listen.is_empty() {
+        config.insert_json5("listen/endpoints", &json_list(&opts.listen)).map_err(zerr)?;
+    }
+    if !opts.connect.is_empty() {
+        config.insert_json5("connect/endpoints", &json_list(&opts.connect)).map_err(zerr)?;
+    }
+    zenoh::open(config).wait().map_err(zerr)
+}
+
+fn json_list(items: &[String]) -> String {
+    let quoted: Vec<String> = items.iter().map(|s| format!("{s:?}")).collect();
+    format!("[{}]", quoted.join(","))
+}
+
+/// What the Zenoh callbacks queue for the owning thread (callbacks do nothing else).
+enum Event {
+    Sample { key: String, encoding: String, bytes: Vec<u8> },
+    Token { key: String, present: bool },
+}
+
+/// `floe/<s>/<name>/<topic>` → (name, topic).
+fn split_key<'a>(key: &'a str, session: &str) -> Option<(&'a str, &'a str)> {
+    let rest = key.strip_prefix("floe/")?.strip_prefix(session)?.strip_prefix('/')?;
+    let (name, topic) = rest.split_once('/')?;
+    if topic.contains('/') {
+        return None;
+    }
+    Some((name, topic))
+}
+
+fn subscribe(
+    session: &zenoh::Session,
+    key: &str,
+    tx: &Sender<Event>,
+) -> Result<zenoh::pubsub::Subscriber<()>, BusError> {
+    let tx = tx.clone();
+    session
+        .declare_subscriber(key)
+        .callback(move |s| {
+            let _ = tx.send(Event::Sample {
+                key: s.key_expr().as_str().to_string(),
+                encoding: s.encoding().to_string(),
+                bytes: s.payload().to_bytes().into_owned(),
+            });
+        })
+        .wait()
+        .map_err(zerr)
+}
+
+fn watch_tokens(
+    session: &zenoh::Session,
+    sess: &str,
+    tx: &Sender<Event>,
+) -> Result<zenoh::pubsub::Subscriber<()>, BusError> {
+    let tx = tx.clone();
+    session
+        .liveliness()
+        .declare_subscriber(format!("floe/{sess}/**"))
+        .history(true)
+        .callback(move |s| {
+            let _ = tx.send(Event::Token {
+                key: s.key_expr().as_str().to_string(),
+                present: s.kind() == SampleKind::Put,
+            });
+        })
+        .wait()
+        .map_err(zerr)
+}
+
+/// Liveliness bookkeeping: who is alive and who is ready.
+#[derive(Default)]
+struct Presence {
+    alive: BTreeSet<String>,
+    ready: BTreeSet<String>,
+}
+
+impl Presence {
+    /// Applies a token event; returns Some(name) when an `alive` token disappeared.
+    fn apply(&mut self, session: &str, key: &str, present: bool) -> Option<String> {
+        let (name, kind) = split_key(key, session)?;
+        let set = match kind {
+            "alive" => &mut self.alive,
+            "ready" => &mut self.ready,
+            _ => return None,
+        };
+        if present {
+            set.insert(name.to_string());
+            None
+        } else {
+            set.remove(name);
+            (kind == "alive").then(|| name.to_string())
+        }
+    }
+}
+
+fn publish_envelope(
+    publisher: &zenoh::pubsub::Publisher<'_>,
+    env: &Envelope,
+    type_name: &str,
+) -> Result<(), BusError> {
+    let bytes = env.to_bytes().map_err(|e| BusError::Zenoh(e.to_string()))?;
+    publisher
+        .put(bytes)
+        .encoding(Encoding::APPLICATION_OCTET_STREAM.with_schema(encoding_schema(type_name)))
+        .wait()
+        .map_err(zerr)
+}
+
+fn declare_publisher<'a>(
+    session: &'a zenoh::Session,
+    key: String,
+    type_name: &str,
+) -> Result<zenoh::pubsub::Publisher<'a>, BusError> {
+    session
+        .declare_publisher(key)
+        .congestion_control(CongestionControl::Block)
+        .express(true)
+        .encoding(Encoding::APPLICATION_OCTET_STREAM.with_schema(encoding_schema(type_name)))
+        .wait()
+        .map_err(zerr)
+}
+
+/// How a participant process ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParticipantExit {
+    /// Ticks it computed.
+    pub ticks: u64,
+    /// Samples it ignored (foreign, repeated, stale).
+    pub ignored: u64,
+}
+
+/// Runs one participant over Zenoh until the clock says the run is over.
+pub fn run_participant(
+    opts: &BusOptions,
+    roster: &Roster,
+    name: &str,
+    participant: &mut dyn Participant,
+    dt_ns: u64,
+) -> Result<ParticipantExit, BusError> {
+    roster.validate()?;
+    let spec = roster
+        .get(name)
+        .ok_or_else(|| BusError::Roster(format!("`{name}` is not a participant of this run")))?
+        .clone();
+    let session = open_session(opts)?;
+    let s = opts.session.as_str();
+    let (tx, rx) = channel();
+    let mut subs = Vec::new();
+    let mut keys: BTreeSet<String> = spec
+        .inputs
+        .iter()
+        .map(|i| floe_schemas::key(s, &i.from, &i.topic))
+        .collect();
+    keys.insert(floe_schemas::key(s, CLOCK, StepGrant::TOPIC));
+    for k in &keys {
+        subs.push(subscribe(&session, k, &tx)?);
+    }
+    let _tokens_sub = watch_tokens(&session, s, &tx)?;
+    let mut publishers = BTreeMap::new();
+    for t in &spec.outputs {
+        publishers.insert(
+            t.clone(),
+            declare_publisher(&session, floe_schemas::key(s, name, t), "ParticipantOutput")?,
+        );
+    }
+    let _alive = session
+        .liveliness()
+        .declare_token(floe_schemas::key(s, name, "alive"))
+        .wait()
+        .map_err(zerr)?;
+
+    // Join: wait for everyone's `alive`, then say `ready`.
+    let mut presence = Presence::default();
+    let mut needed: BTreeSet<String> = roster.members().into_iter().collect();
+    needed.insert(CLOCK.to_string());
+    let deadline = Instant::now() + opts.join_timeout;
+    let mut early: Vec<Event> = Vec::new();
+    while !needed.is_subset(&presence.alive) {
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            let missing: Vec<String> = needed.difference(&presence.alive).cloned().collect();
+            return Err(BusError::JoinTimeout {
+                missing,
+                waiting: vec![],
+                timeout_s: opts.join_timeout.as_secs_f64(),
+            });
+        }
+        match rx.recv_timeout(left) {
+            Ok(Event::Token { key, present }) => {
+                presence.apply(s, &key, present);
+            }
+            Ok(ev) => early.push(ev),
+            Err(_) => {}
+        }
+    }
+    let _ready = session
+        .liveliness()
+        .declare_token(floe_schemas::key(s, name, "ready"))
+        .wait()
+        .map_err(zerr)?;
+
+    let mut store = SampleStore::new();
+    let mut grant: Option<StepGrant> = None;
+    let mut next_k = 0u64;
+    let mut ignored = 0u64;
+    let mut ticks = 0u64;
+    let idle_limit = opts.join_timeout + opts.tick_timeout * 4;
+    let mut last_event = Instant::now();
+    let mut pending: std::collections::VecDeque<Event> = early.into();
+    loop {
+        // Compute every tick that is granted and has its inputs.
+        while let Some(g) = &grant {
+            if next_k > g.through_tick {
+                break;
+            }
+            let Some(payloads) = store.gather(roster, &spec.inputs, next_k) else { break };
+            let inputs = Inputs { specs: &spec.inputs, payloads: &payloads };
+            let outputs = participant
+                .step(next_k, next_k * dt_ns, &inputs)
+                .map_err(|e| BusError::ParticipantFailed {
+                    participant: name.to_string(),
+                    tick: next_k,
+                    reason: e.to_string(),
+                })?;
+            for o in outputs {
+                let Some(publisher) = publishers.get(&o.topic) else {
+                    return Err(BusError::ParticipantFailed {
+                        participant: name.to_string(),
+                        tick: next_k,
+                        reason: format!("produced undeclared topic `{}`", o.topic),
+                    });
+                };
+                let env = Envelope {
+                    schema_version: SCHEMA_VERSION,
+                    session: s.to_string(),
+                    sender: name.to_string(),
+                    topic: o.topic.clone(),
+                    tick: next_k,
+                    sim_time_ns: next_k * dt_ns,
+                    flags: o.flags,
+                    payload: o.payload,
+                };
+                publish_envelope(publisher, &env, o.type_name)?;
+            }
+            store.prune_before(next_k);
+            ticks += 1;
+            next_k += spec.every;
+        }
+        if let Some(g) = &grant {
+            match g.state {
+                ClockState::Finished if next_k > g.through_tick => {
+                    return Ok(ParticipantExit { ticks, ignored });
+                }
+                ClockState::Failed => return Err(BusError::ClockFailed(g.reason.clone())),
+                _ => {}
+            }
+        }
+        let ev = match pending.pop_front() {
+            Some(ev) => ev,
+            None => match rx.recv_timeout(Duration::from_millis(500)) {
+                Ok(ev) => ev,
+                Err(RecvTimeoutError::Timeout) => {
+                    if last_event.elapsed() > idle_limit {
+                        return Err(BusError::ClockFailed(format!(
+                            "nothing heard for {:.0} s while waiting for tick {next_k}",
+                            idle_limit.as_secs_f64()
+                        )));
+                    }
+                    continue;
+                }
+                Err(RecvTimeoutError::Disconnected) => return Err(BusError::Zenoh("channel closed".into())),
+            },
+        };
+        last_event = Instant::now();
+        match ev {
+            Event::Token { key, present } => {
+                if let Some(gone) = presence.apply(s, &key, present) {
+                    if gone == CLOCK {
+                        return Err(BusError::ClockLost { tick: next_k });
+                    }
+                }
+            }
+            Event::Sample { key, bytes, .. } => {
+                let Some((sender, topic)) = split_key(&key, s) else {
+                    ignored += 1;
+                    continue;
+                };
+                let env = match Envelope::from_bytes(&bytes) {
+                    Ok(env) => env,
+                    Err(error) => {
+                        return Err(BusError::BadSample {
+                            sender: sender.to_string(),
+                            topic: topic.to_string(),
+                            tick: next_k,
+                            error,
+                        })
+                    }
+                };
+                if env.session != s || env.sender != sender || env.topic != topic {
+                    ignored += 1;
+                    continue;
+                }
+                if sender == CLOCK {
+                    let g: StepGrant = env.open().map_err(|error| BusError::BadSample {
+                        sender: CLOCK.into(),
+                        topic: topic.to_string(),
+                        tick: next_k,
+                        error,
+                    })?;
+                    let newer = match &grant {
+                        None => true,
+                        Some(old) => g.through_tick >= old.through_tick || g.state != ClockState::Running,
+                    };
+                    if newer {
+                        grant = Some(g);
+                    }
+                    continue;
+                }
+                match store.offer(sender, topic, env.tick, &env.payload)? {
+                    Offer::Kept => {}
+                    _ => ignored += 1,
+                }
+            }
+        }
+    }
+}
+
+/// How the clock runs.
+#[derive(Debug, Clone)]
+pub struct ClockConfig {
+    /// Last tick of the run (inclusive) unless a participant ends it earlier.
+    pub last_tick: u64,
+    /// Base step Δt [ns].
+    pub dt_ns: u64,
+    /// How many ticks ahead of the last complete tick participants may run.
+    pub window: u64,
+}
+
+/// Called by the clock about every 50 ms with the current tick: returns an error to end the
+/// run (e.g. the process supervisor saw a child exit).
+pub trait Watchdog {
+    fn check(&mut self, tick: u64) -> Option<BusError>;
+}
+
+/// A watchdog that never fires.
+pub struct NoWatchdog;
+impl Watchdog for NoWatchdog {
+    fn check(&mut self, _: u64) -> Option<BusError> {
+        None
+    }
+}
+
+/// Runs the lockstep clock over Zenoh. On failure the summary covers the complete ticks.
+pub fn run_clock(
+    opts: &BusOptions,
+    roster: &Roster,
+    cfg: &ClockConfig,
+    sink: &mut dyn TickSink,
+    watchdog: &mut dyn Watchdog,
+) -> Result<RunSummary, (BusError, RunSummary)> {
+    let mut rej = Rejections::default();
+    let mut collector = TickCollector::new(cfg.last_tick, cfg.dt_ns);
+    let result = clock_loop(opts, roster, cfg, sink, watchdog, &mut collector, &mut rej);
+    let summary = collector.summary(&rej);
+    match result {
+        Ok(()) => Ok(summary),
+        Err(e) => Err((e, summary)),
+    }
+}
+
+struct ClockBus<'a> {
+    publisher: zenoh::pubsub::Publisher<'a>,
+    session_id: String,
+}
+
+impl ClockBus<'_> {
+    fn grant(&self, through_tick: u64, state: ClockState, reason: &str, dt_ns: u64) -> Result<(), BusError> {
+        let g = StepGrant { through_tick, state, reason: reason.to_string() };
+        let env = Envelope {
+            schema_version: SCHEMA_VERSION,
+            session: self.session_id.clone(),
+            sender: CLOCK.into(),
+            topic: StepGrant::TOPIC.into(),
+            tick: through_tick,
+            sim_time_ns: through_tick * dt_ns,
+            flags: 0,
+            payload: encode(&g).map_err(|e| BusError::Zenoh(e.to_string()))?,
+        };
+        publish_envelope(&self.publisher, &env, StepGrant::NAME)
+    }
+}
+
+fn clock_loop(
+    opts: &BusOptions,
+    roster: &Roster,
+    cfg: &ClockConfig,
+    sink: &mut dyn TickSink,
+    watchdog: &mut dyn Watchdog,
+    collector: &mut TickCollector,
+    rej: &mut Rejections,
+) -> Result<(), BusError> {
+    roster.validate()?;
+    let session = open_session(opts)?;
+    let s = opts.session.as_str();
+    let (tx, rx): (Sender<Event>, Receiver<Event>) = channel();
+    let _all = subscribe(&session, &format!("floe/{s}/**"), &tx)?;
+    let _tokens = watch_tokens(&session, s, &tx)?;
+    let bus = ClockBus {
+        publisher: declare_publisher(&session, floe_schemas::key(s, CLOCK, StepGrant::TOPIC), StepGrant::NAME)?,
+        session_id: s.to_string(),
+    };
+    let _alive = session
+        .liveliness()
+        .declare_token(floe_schemas::key(s, CLOCK, "alive"))
+        .wait()
+        .map_err(zerr)?;
+    let members: BTreeSet<String> = roster.members().into_iter().collect();
+    let mut presence = Presence::default();
+    let deadline = Instant::now() + opts.join_timeout;
+    while !members.is_subset(&presence.ready) {
+        if let Some(e) = watchdog.check(0) {
+            return Err(e);
+        }
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            let (waiting, missing): (Vec<String>, Vec<String>) = members
+                .iter()
+                .filter(|m| !presence.ready.contains(*m))
+                .cloned()
+                .partition(|m| presence.alive.contains(m));
+            return Err(BusError::JoinTimeout { missing, waiting, timeout_s: opts.join_timeout.as_secs_f64() });
+        }
+        if let Ok(Event::Token { key, present }) = rx.recv_timeout(left.min(Duration::from_millis(50))) {
+            presence.apply(s, &key, present);
+        }
+    }
+
+    let window = cfg.window.max(1);
+    let mut through = collector.final_tick.min(window - 1);
+    bus.grant(through, ClockState::Running, "", cfg.dt_ns)?;
+    collector.started = Some(Instant::now());
+    let mut last_progress = Instant::now();
+    let mut last_watch = Instant::now();
+    let fail = |bus: &ClockBus, e: BusError, tick: u64| -> Result<(), BusError> {
+        let _ = bus.grant(tick, ClockState::Failed, &e.to_string(), cfg.dt_ns);
+        Err(e)
+    };
+    while !collector.finished() {
+        if last_watch.elapsed() >= Duration::from_millis(50) {
+            last_watch = Instant::now();
+            if let Some(e) = watchdog.check(collector.next) {
+                return fail(&bus, e, collector.next);
+            }
+        }
+        if last_progress.elapsed() >= opts.tick_timeout {
+            let missing = collector.missing(roster);
+            let mut names: Vec<String> = Vec::new();
+            for (p, _) in &missing {
+                if !names.contains(p) {
+                    names.push(p.clone());
+                }
+            }
+            let e = BusError::TickTimeout {
+                participant: names.first().cloned().unwrap_or_default(),
+                tick: collector.next,
+                timeout_s: opts.tick_timeout.as_secs_f64(),
+                waiting: names.into_iter().skip(1).collect(),
+            };
+            return fail(&bus, e, collector.next);
+        }
+        let ev = match rx.recv_timeout(Duration::from_millis(50)) {
+            Ok(ev) => ev,
+            Err(RecvTimeoutError::Timeout) => continue,
+            Err(RecvTimeoutError::Disconnected) => return Err(BusError::Zenoh("channel closed".into())),
+        };
+        match ev {
+            Event::Token { key, present } => {
+                if let Some(gone) = presence.apply(s, &key, present) {
+                    if members.contains(&gone) {
+                        let e = BusError::LostLiveliness { participant: gone, tick: collector.next };
+                        return fail(&bus, e, collector.next);
+                    }
+                }
+            }
+            Event::Sample { key, encoding, bytes } => {
+                let Some((sender, topic)) = split_key(&key, s) else {
+                    rej.unknown_sender += 1;
+                    continue;
+                };
+                if sender == CLOCK {
+                    continue; // our own grants
+                }
+                let Some(spec) = roster.get(sender) else {
+                    rej.unknown_sender += 1;
+                    continue;
+                };
+                let env = match Envelope::from_bytes(&bytes) {
+                    Ok(env) => env,
+                    Err(error) => {
+                        let e = BusError::BadSample {
+                            sender: sender.to_string(),
+                            topic: topic.to_string(),
+                            tick: collector.next,
+                            error,
+                        };
+                        return fail(&bus, e, collector.next);
+                    }
+                };
+                if env.session != s {
+                    rej.foreign_session += 1;
+                    continue;
+                }
+                if env.sender != sender || env.topic != topic || !spec.outputs.iter().any(|t| t == topic) {
+                    rej.mismatched_key += 1;
+                    continue;
+                }
+                if env.tick > through {
+                    rej.ahead_of_grant += 1;
+                    continue;
+                }
+                let sample = TickSample {
+                    sender: sender.to_string(),
+                    topic: topic.to_string(),
+                    encoding,
+                    flags: env.flags,
+                    payload: env.payload,
+                };
+                match collector.add(env.tick, sample) {
+                    Ok(Offer::Kept) => {}
+                    Ok(Offer::Duplicate) => rej.duplicates += 1,
+                    Ok(Offer::Stale) => rej.stale += 1,
+                    Err(e) => return fail(&bus, e, collector.next),
+                }
+                if collector.complete(roster, sink) > 0 {
+                    last_progress = Instant::now();
+                    let want = collector.final_tick.min(collector.next + window - 1);
+                    if collector.finished() {
+                        break;
+                    }
+                    if want > through && (want - through >= window / 2 || want == collector.final_tick) {
+                        through = want;
+                        bus.grant(through, ClockState::Running, "", cfg.dt_ns)?;
+                    }
+                }
+            }
+        }
+    }
+    let reason = if collector.ended_by_flag { "ended by a participant" } else { "last tick reached" };
+    bus.grant(collector.final_tick, ClockState::Finished, reason, cfg.dt_ns)?;
+    // Give the grant a moment to leave before the session closes.
+    std::thread::sleep(Duration::from_millis(20));
+    Ok(())
+}
+
+/// Helper for shells: the schema name of a sample type's Zenoh encoding.
+pub fn schema_of<T: BusSample>() -> String {
+    encoding_schema(T::NAME)
+}

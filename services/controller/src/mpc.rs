@@ -1,0 +1,819 @@
+//! The altitude MPC of section 3.4 (eq. 3.11, Table 4.3) as a sequential QP solved by Clarabel.
+//!
+//! Model (eq. 3.11, altitude written as depth so a previewed ice draft can vary along the
+//! horizon; a = depth − draft, eq. 2.44): ḋepth = −u·sin θ, θ̇ = q, with the surge speed u taken
+//! from the estimate and held over the horizon. Surge position x is decoupled and unweighted
+//! (Q_x = 0, no reference), so it is not part of the problem. Discretisation: exact for a pitch
+//! rate q_k held over [kT, (k+1)T], with h = q_k·T:
+//!
+//! ```text
+//! θ_{k+1} = θ_k + T·q_k
+//! d_{k+1} = d_k − u·T·[sin θ_k · S(h) + cos θ_k · C(h)],   S(h) = sin h / h, C(h) = (1 − cos h)/h
+//! ```
+//!
+//! (S, C and their derivatives by Taylor series for |h| < 1e-2.) The problem over
+//! q = (q_0 … q_{N−1}), stage costs on the predicted states k = 1..N (the terminal state is
+//! included, so the last move is not wasted — eq. 2.8 sums k = 0..N−1):
+//!
+//! ```text
+//! min  Σ_{k=1..N} Q_a (d_k − d_ref,k)² + Q_θ θ_k²  +  Σ_{k=0..N−1} R q_k²  +  Σ_k ρ₁(s⁺_k + s⁻_k) + ρ₂(s⁺_k² + s⁻_k²)
+//! s.t. |q_k| ≤ q_lim,  |θ_k| ≤ θ_lim                                  (hard)
+//!      d_lo,k − s⁻_k ≤ d_k ≤ d_hi,k + s⁺_k,  s ≥ 0                    (soft, heavily penalised)
+//! ```
+//!
+//! With a constant draft t, d_k − d_ref,k = a_k − a_d: the thesis' altitude penalty. d_lo is the
+//! depth limit of Table 4.3 (0 m), raised to draft + a_min where the altitude floor is enabled;
+//! d_hi is 15 m.
+//!
+//! SQP: the depth map q ↦ d is linearised along the current iterate q̄ (analytic Jacobian),
+//! d ≈ d(q̄) + J (q − q̄), the QP is solved, q̄ ← q*, up to `sqp_max_iterations` times or until
+//! the linearised depths of the QP solution match the exact rollout under it within
+//! `sqp_tolerance_m` (or max|Δq| < 1e-9 rad/s). The first iterate is the previous solution shifted by one
+//! step (last move repeated), clipped to the rate limit; zeros after a failure or at the start.
+//! (Clarabel is an interior-point solver and takes no primal warm start; the warm start is the
+//! linearisation point.) A fresh Clarabel solver is set up for each QP, so a solution is a
+//! function of the QP data alone (no equilibration carried from an earlier problem).
+//!
+//! A QP that Clarabel reports infeasible, that hits its `max_iter`, or that fails numerically
+//! makes the whole solve fail ([`MpcStatus`]); the caller falls back to the PID altitude loop.
+//! No clock is read: the budget is Clarabel's iteration cap (its `time_limit` stays infinite).
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::config::MpcConfig;
+
+/// Outcome of one MPC solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MpcStatus {
+    /// Every QP solved to full accuracy.
+    Solved,
+    /// The last QP solved to Clarabel's reduced accuracy ("AlmostSolved"); used.
+    AlmostSolved,
+    /// A QP was primal infeasible (the hard bounds contradict): fallback.
+    Infeasible,
+    /// A QP reached Clarabel's `max_iter` (the iteration budget): fallback.
+    IterationLimit,
+    /// Clarabel failed numerically, or the problem data was rejected: fallback.
+    NumericalFailure,
+}
+
+impl MpcStatus {
+    /// `true` when the solution is used.
+    pub fn is_ok(self) -> bool {
+        matches!(self, MpcStatus::Solved | MpcStatus::AlmostSolved)
+    }
+}
+
+/// One point of the predicted trajectory.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MpcPoint {
+    /// Time from the solve [s] (k·T).
+    pub t_s: f64,
+    /// Predicted depth [m].
+    pub depth_m: f64,
+    /// Predicted altitude = depth − draft [m].
+    pub altitude_m: f64,
+    /// Predicted pitch [rad].
+    pub theta_rad: f64,
+}
+
+/// The data of one solve (all slices of length N except `draft_m`, N+1, indexed k = 0..N).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MpcProblem<'a> {
+    /// Measured pitch θ_0 [rad].
+    pub theta0_rad: f64,
+    /// Measured depth d_0 [m].
+    pub depth0_m: f64,
+    /// Surge speed u [m/s], held over the horizon.
+    pub surge_mps: f64,
+    /// Depth reference for k = 1..N [m].
+    pub depth_ref_m: &'a [f64],
+    /// Soft lower depth bound for k = 1..N [m].
+    pub depth_lower_m: &'a [f64],
+    /// Soft upper depth bound for k = 1..N [m].
+    pub depth_upper_m: &'a [f64],
+    /// Ice draft for k = 0..N [m] (only used to report the predicted altitude).
+    pub draft_m: &'a [f64],
+}
+
+/// Result of one solve.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MpcSolution {
+    /// Status; on failure `q_rad_s` and `predicted` are empty.
+    pub status: MpcStatus,
+    /// SQP iterations (QPs solved).
+    pub sqp_iterations: u32,
+    /// Clarabel iterations summed over the QPs.
+    pub solver_iterations: u32,
+    /// The optimal pitch-rate sequence [rad/s].
+    pub q_rad_s: Vec<f64>,
+    /// The predicted trajectory of the nonlinear model under `q_rad_s`, k = 0..N.
+    pub predicted: Vec<MpcPoint>,
+    /// Largest violation of the soft depth bounds along `predicted` [m].
+    pub max_bound_violation_m: f64,
+}
+
+/// S(h) = sin h / h, C(h) = (1 − cos h)/h and their derivatives S'(h), C'(h).
+fn sc(h: f64) -> (f64, f64, f64, f64) {
+    if h.abs() < 1e-2 {
+        let h2 = h * h;
+        let s = 1.0 - h2 / 6.0 + h2 * h2 / 120.0;
+        let c = h * (0.5 - h2 / 24.0 + h2 * h2 / 720.0);
+        let ds = h * (-1.0 / 3.0 + h2 / 30.0 - h2 * h2 / 840.0);
+        let dc = 0.5 - h2 / 8.0 + h2 * h2 / 144.0;
+        (s, c, ds, dc)
+    } else {
+        let (sh, ch) = h.sin_cos();
+        let h2 = h * h;
+        (
+            sh / h,
+            (1.0 - ch) / h,
+            (h * ch - sh) / h2,
+            (h * sh - 1.0 + ch) / h2,
+        )
+    }
+}
+
+/// Exact discrete model of eq. 3.11 for piecewise-constant q: returns θ_k and d_k, k = 0..N.
+pub fn rollout(theta0: f64, depth0: f64, surge_mps: f64, dt_s: f64, q: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let mut th = Vec::with_capacity(q.len() + 1);
+    let mut d = Vec::with_capacity(q.len() + 1);
+    th.push(theta0);
+    d.push(depth0);
+    for (k, &qk) in q.iter().enumerate() {
+        let (s, c, _, _) = sc(qk * dt_s);
+        let (st, ct) = th[k].sin_cos();
+        d.push(d[k] - surge_mps * dt_s * (st * s + ct * c));
+        th.push(th[k] + dt_s * qk);
+    }
+    (th, d)
+}
+
+/// Column-by-column CSC assembly (rows pushed in increasing order within a column).
+struct CscBuilder {
+    colptr: Vec<usize>,
+    rowval: Vec<usize>,
+    nzval: Vec<f64>,
+}
+
+impl CscBuilder {
+    fn with_capacity(ncols: usize, nnz: usize) -> Self {
+        let mut colptr = Vec::with_capacity(ncols + 1);
+        colptr.push(0);
+        Self {
+            colptr,
+            rowval: Vec::with_capacity(nnz),
+            nzval: Vec::with_capacity(nnz),
+        }
+    }
+    fn entry(&mut self, row: usize, value: f64) {
+        self.rowval.push(row);
+        self.nzval.push(value);
+    }
+    fn end_column(&mut self) {
+        self.colptr.push(self.rowval.len());
+    }
+    fn build(self, nrows: usize) -> CscMatrix<f64> {
+        let ncols = self.colptr.len() - 1;
+        CscMatrix::new(nrows, ncols, self.colptr, self.rowval, self.nzval)
+    }
+}
+
+/// Local partial derivatives of the step increment g_k = d_{k+1} − d_k at (θ_k, q_k):
+/// returns (∂g/∂θ, ∂g/∂q).
+fn increment_partials(theta: f64, q: f64, u: f64, t: f64) -> (f64, f64) {
+    let (s, c, ds, dc) = sc(q * t);
+    let (st, ct) = theta.sin_cos();
+    (-u * t * (ct * s - st * c), -u * t * t * (st * ds + ct * dc))
+}
+
+/// The altitude MPC with its warm-start memory.
+#[derive(Debug, Clone)]
+pub struct AltitudeMpc {
+    cfg: MpcConfig,
+    n: usize,
+    prev_q: Option<Vec<f64>>,
+}
+
+impl AltitudeMpc {
+    /// An MPC with horizon `horizon_steps` (the config's `horizon_steps` or
+    /// `preview_horizon_steps`, chosen by the caller).
+    pub fn new(cfg: &MpcConfig, horizon_steps: usize) -> Self {
+        Self {
+            cfg: *cfg,
+            n: horizon_steps,
+            prev_q: None,
+        }
+    }
+
+    /// Horizon N.
+    pub fn horizon(&self) -> usize {
+        self.n
+    }
+
+    /// Forgets the warm start (the next solve starts from q = 0).
+    pub fn reset_warm_start(&mut self) {
+        self.prev_q = None;
+    }
+
+    /// Solves the problem; the slices of `p` must have the lengths documented on [`MpcProblem`].
+    pub fn solve(&mut self, p: &MpcProblem<'_>) -> MpcSolution {
+        let n = self.n;
+        assert!(
+            p.depth_ref_m.len() == n
+                && p.depth_lower_m.len() == n
+                && p.depth_upper_m.len() == n
+                && p.draft_m.len() == n + 1,
+            "MpcProblem slice lengths must match the horizon"
+        );
+        let qlim = self.cfg.q_limit_rad_s;
+        let mut qbar: Vec<f64> = match &self.prev_q {
+            Some(prev) if prev.len() == n => {
+                let mut w: Vec<f64> = prev[1..].to_vec();
+                w.push(prev[n - 1]);
+                w.iter_mut().for_each(|x| *x = x.clamp(-qlim, qlim));
+                w
+            }
+            _ => vec![0.0; n],
+        };
+        let mut sqp_iterations = 0;
+        let mut solver_iterations = 0;
+        let mut last_status = MpcStatus::Solved;
+        for _ in 0..self.cfg.sqp_max_iterations {
+            let (status, iters, x) = self.solve_qp(p, &qbar);
+            sqp_iterations += 1;
+            solver_iterations += iters;
+            if !status.is_ok() {
+                self.prev_q = None;
+                return MpcSolution {
+                    status,
+                    sqp_iterations,
+                    solver_iterations,
+                    q_rad_s: Vec::new(),
+                    predicted: Vec::new(),
+                    max_bound_violation_m: 0.0,
+                };
+            }
+            last_status = status;
+            let mut delta: f64 = 0.0;
+            for (qb, &xn) in qbar.iter_mut().zip(&x[..n]) {
+                // Interior-point solutions sit within ~1e-9 of a bound; clip to the hard limit.
+                let xn = xn.clamp(-qlim, qlim);
+                delta = delta.max((xn - *qb).abs());
+                *qb = xn;
+            }
+            // Linearisation error at the new iterate: QP depths x[2N..3N] vs the exact rollout.
+            let (_, d_exact) = rollout(p.theta0_rad, p.depth0_m, p.surge_mps, self.cfg.dt_s, &qbar);
+            let model_err = (0..n)
+                .map(|k| (x[2 * n + k] - d_exact[k + 1]).abs())
+                .fold(0.0, f64::max);
+            if model_err < self.cfg.sqp_tolerance_m || delta < 1e-9 {
+                break;
+            }
+        }
+        let (th, d) = rollout(
+            p.theta0_rad,
+            p.depth0_m,
+            p.surge_mps,
+            self.cfg.dt_s,
+            &qbar,
+        );
+        let mut viol: f64 = 0.0;
+        for k in 1..=n {
+            viol = viol
+                .max(d[k] - p.depth_upper_m[k - 1])
+                .max(p.depth_lower_m[k - 1] - d[k]);
+        }
+        let predicted = (0..=n)
+            .map(|k| MpcPoint {
+                t_s: k as f64 * self.cfg.dt_s,
+                depth_m: d[k],
+                altitude_m: d[k] - p.draft_m[k],
+                theta_rad: th[k],
+            })
+            .collect();
+        self.prev_q = Some(qbar.clone());
+        MpcSolution {
+            status: last_status,
+            sqp_iterations,
+            solver_iterations,
+            q_rad_s: qbar,
+            predicted,
+            max_bound_violation_m: viol.max(0.0),
+        }
+    }
+
+    /// Builds and solves the QP linearised along `qbar` in the sparse (non-condensed) form.
+    /// Returns the status, Clarabel's iteration count and the primal solution.
+    ///
+    /// Variables z (5N): q_k (k = 0..N−1) | θ_{k+1} | d_{k+1} | s⁺_k | s⁻_k. Rows: 2N equalities
+    /// (ZeroCone) — θ_{k+1} − θ_k − T q_k = 0 and the depth step linearised at (θ̄_k, q̄_k),
+    /// d_{k+1} − d_k − g_θ,k θ_k − g_q,k q_k = ḡ_k − g_θ,k θ̄_k − g_q,k q̄_k (known θ_0, d_0 moved
+    /// to the right-hand side) — then 8N inequalities A z ≤ b (NonnegativeCone): q ≤ q_lim,
+    /// −q ≤ q_lim, θ ≤ θ_lim, −θ ≤ θ_lim, d − s⁺ ≤ d_hi, −d − s⁻ ≤ −d_lo, −s⁺ ≤ 0, −s⁻ ≤ 0.
+    /// Eliminating θ and d gives exactly the first-order expansion of the exact rollout around q̄.
+    /// P is diagonal (2R, 2Q_θ, 2Q_a, 2ρ₂, 2ρ₂): the KKT system is banded and the cost of a solve
+    /// grows linearly with N.
+    fn solve_qp(&self, p: &MpcProblem<'_>, qbar: &[f64]) -> (MpcStatus, u32, Vec<f64>) {
+        let n = self.n;
+        let cfg = &self.cfg;
+        let t = cfg.dt_s;
+        let u = p.surge_mps;
+        let (thbar, dbar) = rollout(p.theta0_rad, p.depth0_m, u, t, qbar);
+        let mut g_th = vec![0.0; n];
+        let mut g_q = vec![0.0; n];
+        for k in 0..n {
+            let (a, b) = increment_partials(thbar[k], qbar[k], u, t);
+            g_th[k] = a;
+            g_q[k] = b;
+        }
+        let nv = 5 * n;
+        let (ith, id, ish, isl) = (n, 2 * n, 3 * n, 4 * n);
+        // P: diagonal (upper-triangular CSC).
+        let mut pb = CscBuilder::with_capacity(nv, nv);
+        for j in 0..nv {
+            let w = if j < ith {
+                cfg.r_q
+            } else if j < id {
+                cfg.q_theta
+            } else if j < ish {
+                cfg.q_a
+            } else {
+                cfg.slack_quadratic_weight
+            };
+            pb.entry(j, 2.0 * w);
+            pb.end_column();
+        }
+        let mut f = vec![0.0; nv];
+        for k in 0..n {
+            f[id + k] = -2.0 * cfg.q_a * p.depth_ref_m[k];
+            f[ish + k] = cfg.slack_linear_weight;
+            f[isl + k] = cfg.slack_linear_weight;
+        }
+        // Row layout.
+        let eq_th = 0;
+        let eq_d = n;
+        let base = 2 * n;
+        let (r_qhi, r_qlo, r_thhi, r_thlo, r_dhi, r_dlo, r_sh, r_sl) = (
+            base,
+            base + n,
+            base + 2 * n,
+            base + 3 * n,
+            base + 4 * n,
+            base + 5 * n,
+            base + 6 * n,
+            base + 7 * n,
+        );
+        let m = 10 * n;
+        let mut a = CscBuilder::with_capacity(nv, 16 * n);
+        // Columns q_k.
+        for k in 0..n {
+            a.entry(eq_th + k, -t);
+            a.entry(eq_d + k, -g_q[k]);
+            a.entry(r_qhi + k, 1.0);
+            a.entry(r_qlo + k, -1.0);
+            a.end_column();
+        }
+        // Columns θ_{k+1}: in its own θ equation, the next θ equation and the next depth equation
+        // (θ_{k+1} is the linearisation point of step k+1).
+        for k in 0..n {
+            a.entry(eq_th + k, 1.0);
+            if k + 1 < n {
+                a.entry(eq_th + k + 1, -1.0);
+                a.entry(eq_d + k + 1, -g_th[k + 1]);
+            }
+            a.entry(r_thhi + k, 1.0);
+            a.entry(r_thlo + k, -1.0);
+            a.end_column();
+        }
+        // Columns d_{k+1}.
+        for k in 0..n {
+            a.entry(eq_d + k, 1.0);
+            if k + 1 < n {
+                a.entry(eq_d + k + 1, -1.0);
+            }
+            a.entry(r_dhi + k, 1.0);
+            a.entry(r_dlo + k, -1.0);
+            a.end_column();
+        }
+        // Columns s⁺_k, s⁻_k.
+        for k in 0..n {
+            a.entry(r_dhi + k, -1.0);
+            a.entry(r_sh + k, -1.0);
+            a.end_column();
+        }
+        for k in 0..n {
+            a.entry(r_dlo + k, -1.0);
+            a.entry(r_sl + k, -1.0);
+            a.end_column();
+        }
+        let mut b = vec![0.0; m];
+        b[eq_th] = p.theta0_rad;
+        for k in 0..n {
+            let gbar = dbar[k + 1] - dbar[k];
+            b[eq_d + k] = if k == 0 {
+                p.depth0_m + gbar - g_q[0] * qbar[0]
+            } else {
+                gbar - g_th[k] * thbar[k] - g_q[k] * qbar[k]
+            };
+            b[r_qhi + k] = cfg.q_limit_rad_s;
+            b[r_qlo + k] = cfg.q_limit_rad_s;
+            b[r_thhi + k] = cfg.theta_limit_rad;
+            b[r_thlo + k] = cfg.theta_limit_rad;
+            b[r_dhi + k] = p.depth_upper_m[k];
+            b[r_dlo + k] = -p.depth_lower_m[k];
+        }
+        let pm = pb.build(nv);
+        let am = a.build(m);
+        let cones = [
+            SupportedConeT::ZeroConeT(2 * n),
+            SupportedConeT::NonnegativeConeT(8 * n),
+        ];
+        let settings = match DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(cfg.solver_max_iterations)
+            .time_limit(f64::INFINITY)
+            .build()
+        {
+            Ok(s) => s,
+            Err(_) => return (MpcStatus::NumericalFailure, 0, Vec::new()),
+        };
+        let mut solver = match DefaultSolver::new(&pm, &f, &am, &b, &cones, settings) {
+            Ok(s) => s,
+            Err(_) => return (MpcStatus::NumericalFailure, 0, Vec::new()),
+        };
+        solver.solve();
+        let sol = &solver.solution;
+        let status = match sol.status {
+            SolverStatus::Solved => MpcStatus::Solved,
+            SolverStatus::AlmostSolved => MpcStatus::AlmostSolved,
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                MpcStatus::Infeasible
+            }
+            SolverStatus::MaxIterations | SolverStatus::MaxTime => MpcStatus::IterationLimit,
+            _ => MpcStatus::NumericalFailure,
+        };
+        let x = sol.x.clone();
+        if status.is_ok() && x.iter().any(|v| !v.is_finite()) {
+            return (MpcStatus::NumericalFailure, sol.iterations, Vec::new());
+        }
+        (status, sol.iterations, x)
+    }
+}
+
+/// Runs `solves` MPC solves (N = 10, Table 4.3) on a sweep of altitude errors and returns
+/// Clarabel iterations summed, for a rough timing by the caller (no clock in the core).
+pub fn bench_mpc(solves: usize) -> u64 {
+    let cfg = MpcConfig::thesis();
+    let n = cfg.horizon_steps;
+    let mut mpc = AltitudeMpc::new(&cfg, n);
+    let mut total = 0u64;
+    for i in 0..solves {
+        let err = ((i % 21) as f64 - 10.0) * 0.2;
+        let d_ref = vec![10.0 + err; n];
+        let lo = vec![cfg.depth_min_m; n];
+        let hi = vec![cfg.depth_max_m; n];
+        let draft = vec![4.0; n + 1];
+        let sol = mpc.solve(&MpcProblem {
+            theta0_rad: 0.02 * ((i % 7) as f64 - 3.0),
+            depth0_m: 10.0,
+            surge_mps: 1.3,
+            depth_ref_m: &d_ref,
+            depth_lower_m: &lo,
+            depth_upper_m: &hi,
+            draft_m: &draft,
+        });
+        total += u64::from(sol.solver_iterations);
+    }
+    total
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    fn problem_vectors(n: usize, d_ref: f64, lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+        (vec![d_ref; n], vec![lo; n], vec![hi; n], vec![0.0; n + 1])
+    }
+
+    /// The closed-form S, C, S', C' agree with the Taylor branch at the switch |h| = 1e-2
+    /// (within 1e-12: the series truncation is O(h⁶) ≈ 1e-12·h-scale and the closed form loses
+    /// ~1e-16/h² to cancellation), and S', C' match central differences of S, C.
+    #[test]
+    fn series_and_closed_form_agree() {
+        for h in [1e-2 - 1e-15, -1e-2 + 1e-15] {
+            let a = sc(h);
+            let (sh, ch) = h.sin_cos();
+            let b = (sh / h, (1.0 - ch) / h, (h * ch - sh) / (h * h), (h * sh - 1.0 + ch) / (h * h));
+            assert!((a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12);
+            assert!((a.2 - b.2).abs() < 1e-10 && (a.3 - b.3).abs() < 1e-10, "{a:?} {b:?}");
+        }
+        for h in [-0.05, -0.003, 0.0, 0.004, 0.05] {
+            let e = 1e-6;
+            let (s, c, ds, dc) = sc(h);
+            let (sp, cp, _, _) = sc(h + e);
+            let (sm, cm, _, _) = sc(h - e);
+            assert!((ds - (sp - sm) / (2.0 * e)).abs() < 1e-8, "h={h}");
+            assert!((dc - (cp - cm) / (2.0 * e)).abs() < 1e-8, "h={h}");
+            assert!(s.is_finite() && c.is_finite());
+        }
+    }
+
+    /// The exact discretisation matches a fine RK4 integration of eq. 3.11 (1e-10 m: RK4 with
+    /// 1000 sub-steps has an error ~ (T/1000)⁴ far below that).
+    #[test]
+    fn rollout_matches_fine_integration() {
+        let q = [0.2, -0.1, 0.0, 0.26, -0.26];
+        let (th, d) = rollout(0.1, 10.0, 1.3, 0.2, &q);
+        let (mut tt, mut dd) = (0.1f64, 10.0f64);
+        let h = 0.2 / 1000.0;
+        for (k, &qk) in q.iter().enumerate() {
+            for _ in 0..1000 {
+                let f = |th: f64| -1.3 * th.sin();
+                let k1 = f(tt);
+                let k2 = f(tt + 0.5 * h * qk);
+                let k3 = k2;
+                let k4 = f(tt + h * qk);
+                dd += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+                tt += h * qk;
+            }
+            assert!((d[k + 1] - dd).abs() < 1e-10, "k={k}: {} vs {dd}", d[k + 1]);
+            assert!((th[k + 1] - tt).abs() < 1e-12);
+        }
+    }
+
+    /// The analytic partials of the depth increment g(θ, q) match central finite differences of
+    /// the exact one-step rollout (1e-9: FD error O(ε²) with ε = 1e-6 plus rounding ~1e-16/ε).
+    #[test]
+    fn increment_partials_match_finite_differences() {
+        let g = |th: f64, q: f64| {
+            let (_, d) = rollout(th, 0.0, 1.4, 0.2, &[q]);
+            d[1]
+        };
+        for (th, q) in [(0.2, 0.1), (-0.3, -0.2), (0.0, 0.005), (0.1, 0.0), (0.25, 0.26)] {
+            let e = 1e-6;
+            let (a, b) = increment_partials(th, q, 1.4, 0.2);
+            let fa = (g(th + e, q) - g(th - e, q)) / (2.0 * e);
+            let fb = (g(th, q + e) - g(th, q - e)) / (2.0 * e);
+            assert!((a - fa).abs() < 1e-9, "dg/dtheta {a} vs {fa}");
+            assert!((b - fb).abs() < 1e-9, "dg/dq {b} vs {fb}");
+        }
+    }
+
+    /// Every constraint holds at the solution of a problem with binding limits (large altitude
+    /// error: q and θ saturate): |q| ≤ q_lim, |θ_k| ≤ θ_lim up to Clarabel's feasibility tolerance
+    /// (1e-7 rad), and the nonlinear prediction respects the soft depth limits (no slack needed).
+    #[test]
+    fn solution_satisfies_constraints() {
+        let cfg = MpcConfig::thesis();
+        let n = cfg.horizon_steps;
+        let mut mpc = AltitudeMpc::new(&cfg, n);
+        for (theta0, d0, dref) in [(0.0, 10.0, 5.0), (0.2, 10.0, 14.0), (-0.25, 3.0, 0.0), (0.05, 14.5, 20.0)] {
+            let (r, lo, hi, dr) = problem_vectors(n, dref, cfg.depth_min_m, cfg.depth_max_m);
+            let sol = mpc.solve(&MpcProblem {
+                theta0_rad: theta0,
+                depth0_m: d0,
+                surge_mps: 1.3,
+                depth_ref_m: &r,
+                depth_lower_m: &lo,
+                depth_upper_m: &hi,
+                draft_m: &dr,
+            });
+            assert!(sol.status.is_ok(), "{sol:?}");
+            assert_eq!(sol.q_rad_s.len(), n);
+            assert_eq!(sol.predicted.len(), n + 1);
+            for q in &sol.q_rad_s {
+                assert!(q.abs() <= cfg.q_limit_rad_s + 1e-12);
+            }
+            for p in &sol.predicted[1..] {
+                assert!(p.theta_rad.abs() <= cfg.theta_limit_rad + 1e-7, "{p:?}");
+                assert!(p.depth_m >= cfg.depth_min_m - 1e-6 && p.depth_m <= cfg.depth_max_m + 1e-6, "{p:?}");
+            }
+            assert!(sol.max_bound_violation_m < 1e-6);
+            assert!(sol.sqp_iterations >= 1 && sol.sqp_iterations <= cfg.sqp_max_iterations);
+        }
+    }
+
+    /// Linear case: at θ ≈ 0 with a small altitude error no constraint binds, and the dynamics are
+    /// affine up to O(θ³): d_{k+1} = d_k − uT(θ_k + T q_k/2). The QP optimum must equal the
+    /// unconstrained batch least-squares (LQ) solution q* = −H⁻¹g built here with nalgebra from
+    /// that linear model: min Σ Q_a (d_k − r)² + R q². Tolerance 2e-5 rad/s (relative ~1e-3):
+    /// the model error of sin θ ≈ θ at |θ| ≤ 0.02 rad is ~θ³/6 ≈ 1.3e-6 per step, the solver's
+    /// tolerance 1e-8.
+    #[test]
+    fn matches_unconstrained_lq_in_linear_regime() {
+        let mut cfg = MpcConfig::thesis();
+        cfg.sqp_max_iterations = 5;
+        let n = cfg.horizon_steps;
+        let (u, t, d0, dref) = (1.3, cfg.dt_s, 10.0, 10.05);
+        let mut mpc = AltitudeMpc::new(&cfg, n);
+        let (r, lo, hi, dr) = problem_vectors(n, dref, cfg.depth_min_m, cfg.depth_max_m);
+        let sol = mpc.solve(&MpcProblem {
+            theta0_rad: 0.0,
+            depth0_m: d0,
+            surge_mps: u,
+            depth_ref_m: &r,
+            depth_lower_m: &lo,
+            depth_upper_m: &hi,
+            draft_m: &dr,
+        });
+        assert_eq!(sol.status, MpcStatus::Solved);
+        // Linear model: d = d0·1 + G q, G[k][j] = −uT²(k − j + 1/2) for j ≤ k (θ_0 = 0).
+        let mut g = DMatrix::<f64>::zeros(n, n);
+        for k in 0..n {
+            for j in 0..=k {
+                g[(k, j)] = -u * t * t * ((k - j) as f64 + 0.5);
+            }
+        }
+        let e0 = DVector::from_element(n, d0 - dref);
+        let h = g.transpose() * &g * cfg.q_a + DMatrix::identity(n, n) * cfg.r_q;
+        let rhs = -(g.transpose() * e0 * cfg.q_a);
+        let q_lq = h.cholesky().expect("H is positive definite").solve(&rhs);
+        for j in 0..n {
+            assert!(
+                (sol.q_rad_s[j] - q_lq[j]).abs() < 2e-5,
+                "q[{j}] = {} vs LQ {}",
+                sol.q_rad_s[j],
+                q_lq[j]
+            );
+            assert!(q_lq[j].abs() < 0.5 * cfg.q_limit_rad_s, "no binding rate limit");
+        }
+        assert!(sol.predicted.iter().all(|p| p.theta_rad.abs() < 0.5 * cfg.theta_limit_rad));
+    }
+
+    /// Nonlinear case: θ_0 = 12° and a 4 m altitude error make sin θ clearly nonlinear and the
+    /// rate and pitch limits bind. The reference is an independent projected-gradient solve of the
+    /// NONLINEAR problem (exact rollout, box constraints on q handled by projection, the pitch
+    /// limit by a quadratic penalty of weight 1e6, no depth bound active), gradient by central
+    /// differences. First move within 2e-3 rad/s (≈0.1°/s; the penalty lets θ exceed the limit by
+    /// ~1e-4 rad and the gradient iteration stops at a relative decrease of 1e-12).
+    #[test]
+    fn nonlinear_first_move_matches_reference() {
+        let cfg = MpcConfig::thesis();
+        let n = cfg.horizon_steps;
+        let (u, t, th0, d0, dref) = (1.3, cfg.dt_s, 12f64.to_radians(), 8.0, 12.0);
+        let mut mpc = AltitudeMpc::new(&cfg, n);
+        let (r, lo, hi, dr) = problem_vectors(n, dref, cfg.depth_min_m, cfg.depth_max_m);
+        let prob = MpcProblem {
+            theta0_rad: th0,
+            depth0_m: d0,
+            surge_mps: u,
+            depth_ref_m: &r,
+            depth_lower_m: &lo,
+            depth_upper_m: &hi,
+            draft_m: &dr,
+        };
+        let sol = mpc.solve(&prob);
+        assert!(sol.status.is_ok());
+        let cost = |q: &[f64]| -> f64 {
+            let (th, d) = rollout(th0, d0, u, t, q);
+            let mut c = 0.0;
+            for k in 1..=n {
+                c += cfg.q_a * (d[k] - dref).powi(2);
+                let over = (th[k].abs() - cfg.theta_limit_rad).max(0.0);
+                c += 1e6 * over * over;
+            }
+            c + q.iter().map(|x| cfg.r_q * x * x).sum::<f64>()
+        };
+        let mut q = vec![0.0; n];
+        let mut step = 1e-3;
+        let mut c_prev = cost(&q);
+        for _ in 0..200_000 {
+            let mut grad = vec![0.0; n];
+            for j in 0..n {
+                let mut qp = q.clone();
+                qp[j] += 1e-7;
+                let mut qm = q.clone();
+                qm[j] -= 1e-7;
+                grad[j] = (cost(&qp) - cost(&qm)) / 2e-7;
+            }
+            let cand: Vec<f64> = q
+                .iter()
+                .zip(&grad)
+                .map(|(x, g)| (x - step * g).clamp(-cfg.q_limit_rad_s, cfg.q_limit_rad_s))
+                .collect();
+            let c = cost(&cand);
+            if c < c_prev {
+                let done = (c_prev - c) < 1e-12 * c_prev;
+                q = cand;
+                c_prev = c;
+                step *= 1.2;
+                if done {
+                    break;
+                }
+            } else {
+                step *= 0.5;
+                if step < 1e-14 {
+                    break;
+                }
+            }
+        }
+        assert!(
+            (sol.q_rad_s[0] - q[0]).abs() < 2e-3,
+            "MPC q0 = {} vs reference {}",
+            sol.q_rad_s[0],
+            q[0]
+        );
+        // The nonlinearity matters here: the linear-model (θ_0-free) answer differs.
+        assert!(sol.predicted.iter().any(|p| p.theta_rad.abs() > 0.9 * cfg.theta_limit_rad));
+    }
+
+    /// Forced infeasibility: θ_0 = 25° with θ_lim = 15° and q_lim = 15°/s cannot satisfy
+    /// θ_1 ≤ 15° (θ_1 ≥ 25° − 3°): Clarabel reports infeasibility and the solve fails; the warm
+    /// start is dropped.
+    #[test]
+    fn contradicting_hard_bounds_fail() {
+        let cfg = MpcConfig::thesis();
+        let n = cfg.horizon_steps;
+        let mut mpc = AltitudeMpc::new(&cfg, n);
+        let (r, lo, hi, dr) = problem_vectors(n, 10.0, cfg.depth_min_m, cfg.depth_max_m);
+        let sol = mpc.solve(&MpcProblem {
+            theta0_rad: 25f64.to_radians(),
+            depth0_m: 10.0,
+            surge_mps: 1.3,
+            depth_ref_m: &r,
+            depth_lower_m: &lo,
+            depth_upper_m: &hi,
+            draft_m: &dr,
+        });
+        assert_eq!(sol.status, MpcStatus::Infeasible);
+        assert!(sol.q_rad_s.is_empty() && sol.predicted.is_empty());
+        assert!(mpc.prev_q.is_none());
+    }
+
+    /// An iteration budget of 1 Clarabel iteration cannot converge: IterationLimit (a failure).
+    #[test]
+    fn iteration_budget_overrun_fails() {
+        let mut cfg = MpcConfig::thesis();
+        cfg.solver_max_iterations = 1;
+        let n = cfg.horizon_steps;
+        let mut mpc = AltitudeMpc::new(&cfg, n);
+        let (r, lo, hi, dr) = problem_vectors(n, 12.0, cfg.depth_min_m, cfg.depth_max_m);
+        let sol = mpc.solve(&MpcProblem {
+            theta0_rad: 0.0,
+            depth0_m: 10.0,
+            surge_mps: 1.3,
+            depth_ref_m: &r,
+            depth_lower_m: &lo,
+            depth_upper_m: &hi,
+            draft_m: &dr,
+        });
+        assert_eq!(sol.status, MpcStatus::IterationLimit);
+        assert!(!sol.status.is_ok());
+    }
+
+    /// Soft bounds keep contradicting depth limits feasible: lower bound 16 m above an upper
+    /// bound of 15 m still solves, with a violation reported instead of a failure.
+    #[test]
+    fn soft_depth_bounds_stay_feasible() {
+        let cfg = MpcConfig::thesis();
+        let n = cfg.horizon_steps;
+        let mut mpc = AltitudeMpc::new(&cfg, n);
+        let (r, _, hi, dr) = problem_vectors(n, 14.0, cfg.depth_min_m, cfg.depth_max_m);
+        let lo = vec![16.0; n];
+        let sol = mpc.solve(&MpcProblem {
+            theta0_rad: 0.0,
+            depth0_m: 14.0,
+            surge_mps: 1.3,
+            depth_ref_m: &r,
+            depth_lower_m: &lo,
+            depth_upper_m: &hi,
+            draft_m: &dr,
+        });
+        assert!(sol.status.is_ok(), "{sol:?}");
+        assert!(sol.max_bound_violation_m > 0.4);
+    }
+
+    /// Two solves of the same problem give bit-identical answers (determinism), and the warm
+    /// start (shifted previous solution) does not change the optimum beyond the SQP tolerance.
+    #[test]
+    fn deterministic_and_warm_start_consistent() {
+        let cfg = MpcConfig::thesis();
+        let n = cfg.horizon_steps;
+        let (r, lo, hi, dr) = problem_vectors(n, 11.0, cfg.depth_min_m, cfg.depth_max_m);
+        let prob = MpcProblem {
+            theta0_rad: 0.05,
+            depth0_m: 10.0,
+            surge_mps: 1.3,
+            depth_ref_m: &r,
+            depth_lower_m: &lo,
+            depth_upper_m: &hi,
+            draft_m: &dr,
+        };
+        let a = AltitudeMpc::new(&cfg, n).solve(&prob);
+        let b = AltitudeMpc::new(&cfg, n).solve(&prob);
+        assert_eq!(a, b);
+        let mut warm = AltitudeMpc::new(&cfg, n);
+        warm.solve(&prob);
+        let c = warm.solve(&prob);
+        for (x, y) in a.q_rad_s.iter().zip(&c.q_rad_s) {
+            assert!((x - y).abs() < 1e-6, "{x} vs {y}");
+        }
+    }
+}

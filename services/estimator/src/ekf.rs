@@ -1,0 +1,358 @@
+//! The EKF recursion of Table 2.1 on fixed-size matrices, generic over the state dimension
+//! (`N = 9`, thesis; `N = 15`, aided).
+//!
+//! * **Model** (eq. 3.7, IMU as input): `ṗ = R(Θ) v`, `Θ̇ = T(Θ) ω`, `v̇ = a` (or
+//!   `v̇ = f − ω × v + R(Θ)ᵀ g_n`), plus `ḃ = −β b` for the aided biases, with
+//!   `ω = ω_m − b_g`, `a = a_m − b_a`.
+//! * **State propagation** over a step `h` from the estimate: the explicit midpoint rule
+//!   with the IMU input linearly interpolated between its samples at the step midpoint. For
+//!   the thesis model this is *identical* to `x̄ = Φ x̂ + Δ u` with `Φ`, `Δ` the exact
+//!   discretisation of eq. 3.7 frozen at the midpoint attitude `Θ̂ + (h/2) T(Θ̂) ω`
+//!   (`p̄ = p̂ + h R v̂ + h²/2 R a = p̂ + h R (v̂ + h/2 a)`). The thesis freezes at `Θ̂` itself,
+//!   which lags the attitude by half a step (first order); the midpoint makes it second
+//!   order at the cost of one more evaluation of the trigonometric functions.
+//! * **Covariance propagation**: `P̄ = Φ P̂ Φᵀ + Q_d` with `Φ`, `Q_d` from
+//!   [`crate::discretise`] for the chosen [`Linearisation`] at the midpoint state, `Q_d` by
+//!   Van Loan from the continuous noise `Q + G_imu Σ_imu G_imuᵀ (+ bias noise)`.
+//! * **Update** (Table 2.1): `K = P̄ Hᵀ (H P̄ Hᵀ + R)⁻¹`, `x̂ = x̄ + K ν`, Joseph form
+//!   `P̂ = (I − K H) P̄ (I − K H)ᵀ + K R Kᵀ`. `H` selects states (eq. 3.9), so `H P Hᵀ` and
+//!   `P Hᵀ` are read off `P` directly.
+//! * **Checks** after every propagation and update: angles wrapped to `(−π, π]`, `P`
+//!   symmetrised (`(P + Pᵀ)/2`), state and `P` finite, `P` positive definite (Cholesky).
+
+use crate::config::{AccelModel, Linearisation};
+use crate::discretise;
+use crate::error::{EstimatorError, Stage};
+use crate::kinematics::{skew, wrap_angle, EulerTrig};
+use nalgebra::{Cholesky, Matrix3, SMatrix, SVector, Vector3};
+
+/// `|θ|` beyond 89° is treated as the singularity of `T(Θ)` (eq. 2.29): `cos 89° ≈ 0.01745`.
+pub const COS_PITCH_MIN: f64 = 0.017_452_406_437_283_5;
+
+/// Index of the first state of each block.
+pub const P_IDX: usize = 0;
+pub const THETA_IDX: usize = 3;
+pub const V_IDX: usize = 6;
+pub const BG_IDX: usize = 9;
+pub const BA_IDX: usize = 12;
+
+/// One IMU input `u = [ω_m, a_m]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuInput {
+    pub gyro: Vector3<f64>,
+    pub accel: Vector3<f64>,
+}
+
+impl ImuInput {
+    pub const ZERO: Self = Self {
+        gyro: Vector3::new(0.0, 0.0, 0.0),
+        accel: Vector3::new(0.0, 0.0, 0.0),
+    };
+
+    pub fn lerp(&self, other: &Self, s: f64) -> Self {
+        Self {
+            gyro: self.gyro + (other.gyro - self.gyro) * s,
+            accel: self.accel + (other.accel - self.accel) * s,
+        }
+    }
+}
+
+/// Bias-state parameters of the aided model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BiasParams {
+    /// `β = 1/τ` [1/s] (0: random walk).
+    pub beta: f64,
+    /// Gyro-bias PSD `n_bg²` [(rad/s)²/s].
+    pub q_bg: f64,
+    /// Accelerometer-bias PSD `n_ba²` [(m/s²)²/s].
+    pub q_ba: f64,
+}
+
+/// The model constants, resolved from the configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Model {
+    pub accel: AccelModel,
+    pub linearisation: Linearisation,
+    pub g: f64,
+    /// Continuous PSD on the 9 navigation states.
+    pub q_nav: [f64; 9],
+    /// Gyro white-noise PSD [(rad/s)²/Hz].
+    pub q_gyro: f64,
+    /// Accelerometer white-noise PSD [(m/s²)²/Hz].
+    pub q_accel: f64,
+    /// Present iff `N = 15`.
+    pub bias: Option<BiasParams>,
+}
+
+/// Filter state: estimate, covariance, time, held IMU sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Filter<const N: usize> {
+    pub x: SVector<f64, N>,
+    pub p: SMatrix<f64, N, N>,
+    /// Time of the estimate [s].
+    pub t_s: f64,
+    /// The latest IMU sample (time, input), held or interpolated over the next step.
+    pub last_imu: Option<(f64, ImuInput)>,
+    pub model: Model,
+}
+
+#[inline]
+fn v3<const N: usize>(x: &SVector<f64, N>, i: usize) -> Vector3<f64> {
+    Vector3::new(x[i], x[i + 1], x[i + 2])
+}
+
+#[inline]
+fn set_block<const N: usize>(m: &mut SMatrix<f64, N, N>, r: usize, c: usize, b: &Matrix3<f64>) {
+    m.fixed_view_mut::<3, 3>(r, c).copy_from(b);
+}
+
+impl<const N: usize> Filter<N> {
+    const HAS_BIAS: bool = N >= 15;
+
+    /// A filter at `x0` with `P₀ = p0`, at time `t_s`. Checks `P₀` and the pitch.
+    pub fn new(
+        x0: SVector<f64, N>,
+        p0: SMatrix<f64, N, N>,
+        t_s: f64,
+        model: Model,
+    ) -> Result<Self, EstimatorError> {
+        let mut f = Self {
+            x: x0,
+            p: p0,
+            t_s,
+            last_imu: None,
+            model,
+        };
+        f.wrap_angles();
+        f.check(0, Stage::Initialisation)?;
+        f.trig_checked(0, &f.x.clone())?;
+        Ok(f)
+    }
+
+    fn wrap_angles(&mut self) {
+        for i in THETA_IDX..THETA_IDX + 3 {
+            self.x[i] = wrap_angle(self.x[i]);
+        }
+    }
+
+    fn trig_checked(&self, tick: u64, x: &SVector<f64, N>) -> Result<EulerTrig, EstimatorError> {
+        let trig = EulerTrig::new(&v3(x, THETA_IDX));
+        if trig.cth.abs() < COS_PITCH_MIN || !trig.cth.is_finite() {
+            return Err(EstimatorError::PitchSingularity {
+                tick,
+                theta_rad: x[THETA_IDX + 1],
+                t_s: self.t_s,
+            });
+        }
+        Ok(trig)
+    }
+
+    /// Bias-corrected rate and acceleration at state `x`.
+    #[inline]
+    fn corrected(&self, x: &SVector<f64, N>, u: &ImuInput) -> (Vector3<f64>, Vector3<f64>) {
+        if Self::HAS_BIAS {
+            (u.gyro - v3(x, BG_IDX), u.accel - v3(x, BA_IDX))
+        } else {
+            (u.gyro, u.accel)
+        }
+    }
+
+    /// `ẋ = f(x, u)` (eq. 3.7 and the bias model) with the trigonometric values at `x`.
+    fn f(&self, x: &SVector<f64, N>, u: &ImuInput, trig: &EulerTrig) -> SVector<f64, N> {
+        let (w, a) = self.corrected(x, u);
+        let v = v3(x, V_IDX);
+        let pdot = trig.r() * v;
+        let thdot = trig.t() * w;
+        let vdot = match self.model.accel {
+            AccelModel::BodyLinear => a,
+            AccelModel::SpecificForce => a - w.cross(&v) + trig.gravity_body(self.model.g),
+        };
+        let mut dx = SVector::<f64, N>::zeros();
+        dx.fixed_rows_mut::<3>(P_IDX).copy_from(&pdot);
+        dx.fixed_rows_mut::<3>(THETA_IDX).copy_from(&thdot);
+        dx.fixed_rows_mut::<3>(V_IDX).copy_from(&vdot);
+        if let Some(b) = self.model.bias {
+            for i in BG_IDX..BA_IDX + 3 {
+                dx[i] = -b.beta * x[i];
+            }
+        }
+        dx
+    }
+
+    /// The linearised system matrix at `x` (see [`Linearisation`]).
+    fn system_matrix(
+        &self,
+        x: &SVector<f64, N>,
+        u: &ImuInput,
+        trig: &EulerTrig,
+    ) -> SMatrix<f64, N, N> {
+        let (w, _) = self.corrected(x, u);
+        let v = v3(x, V_IDX);
+        let sf = self.model.accel == AccelModel::SpecificForce;
+        let mut f = SMatrix::<f64, N, N>::zeros();
+        set_block(&mut f, P_IDX, V_IDX, &trig.r());
+        if self.model.linearisation == Linearisation::Jacobian {
+            set_block(&mut f, P_IDX, THETA_IDX, &trig.d_rv_d_theta(&v));
+            set_block(&mut f, THETA_IDX, THETA_IDX, &trig.d_tw_d_theta(&w));
+            if sf {
+                set_block(&mut f, V_IDX, THETA_IDX, &trig.d_rtg_d_theta(self.model.g));
+                set_block(&mut f, V_IDX, V_IDX, &-skew(&w));
+            }
+        }
+        if let Some(b) = self.model.bias {
+            set_block(&mut f, THETA_IDX, BG_IDX, &-trig.t());
+            if sf {
+                set_block(&mut f, V_IDX, BG_IDX, &-skew(&v));
+            }
+            set_block(&mut f, V_IDX, BA_IDX, &-Matrix3::identity());
+            for i in BG_IDX..BA_IDX + 3 {
+                f[(i, i)] = -b.beta;
+            }
+        }
+        f
+    }
+
+    /// Continuous noise `Q + G Σ Gᵀ` mapped to the states at `x`.
+    fn process_psd(&self, x: &SVector<f64, N>, trig: &EulerTrig) -> SMatrix<f64, N, N> {
+        let m = &self.model;
+        let mut q = SMatrix::<f64, N, N>::zeros();
+        for i in 0..9 {
+            q[(i, i)] = m.q_nav[i];
+        }
+        if m.q_gyro > 0.0 {
+            // Gyro noise enters Θ̇ through T and, with the specific-force model, v̇ through
+            // −ω × v = [v×] ω.
+            let t = trig.t();
+            let tt = t * t.transpose() * m.q_gyro;
+            let mut b = q.fixed_view_mut::<3, 3>(THETA_IDX, THETA_IDX);
+            b += tt;
+            if m.accel == AccelModel::SpecificForce {
+                let sv = skew(&v3(x, V_IDX));
+                let cross = t * sv.transpose() * m.q_gyro;
+                let mut b = q.fixed_view_mut::<3, 3>(THETA_IDX, V_IDX);
+                b += cross;
+                let mut b = q.fixed_view_mut::<3, 3>(V_IDX, THETA_IDX);
+                b += cross.transpose();
+                let mut b = q.fixed_view_mut::<3, 3>(V_IDX, V_IDX);
+                b += sv * sv.transpose() * m.q_gyro;
+            }
+        }
+        for i in V_IDX..V_IDX + 3 {
+            q[(i, i)] += m.q_accel;
+        }
+        if let Some(b) = m.bias {
+            for i in 0..3 {
+                q[(BG_IDX + i, BG_IDX + i)] = b.q_bg;
+                q[(BA_IDX + i, BA_IDX + i)] = b.q_ba;
+            }
+        }
+        q
+    }
+
+    /// Propagates the estimate and covariance by `h` [s] with the (midpoint) input `u`.
+    pub fn propagate(&mut self, tick: u64, h: f64, u: &ImuInput) -> Result<(), EstimatorError> {
+        let trig0 = self.trig_checked(tick, &self.x)?;
+        let k1 = self.f(&self.x, u, &trig0);
+        let x_mid = self.x + k1 * (0.5 * h);
+        let trig_mid = self.trig_checked(tick, &x_mid)?;
+        let k2 = self.f(&x_mid, u, &trig_mid);
+        let a = self.system_matrix(&x_mid, u, &trig_mid);
+        let qc = self.process_psd(&x_mid, &trig_mid);
+        let (phi, qd) = if N == 9 && self.model.linearisation == Linearisation::Frozen {
+            // Thesis hot path: A² = 0 (only the R block), exact closed form.
+            let d = discretise::closed_form_nilpotent(&a, &qc, h);
+            (d.phi, d.qd)
+        } else {
+            discretise::series(&a, &qc, h)
+        };
+        self.x += k2 * h;
+        self.p = phi * self.p * phi.transpose() + qd;
+        self.t_s += h;
+        self.wrap_angles();
+        self.check(tick, Stage::Predict)
+    }
+
+    /// Joseph-form update with `H` selecting the states `idx`, innovation `nu`, measurement
+    /// variances `r`. Returns the NIS `νᵀ S⁻¹ ν`.
+    pub fn update<const M: usize>(
+        &mut self,
+        tick: u64,
+        stage: Stage,
+        idx: [usize; M],
+        nu: SVector<f64, M>,
+        r: SVector<f64, M>,
+    ) -> Result<f64, EstimatorError> {
+        let mut pht = SMatrix::<f64, N, M>::zeros();
+        for (c, &i) in idx.iter().enumerate() {
+            pht.set_column(c, &self.p.column(i));
+        }
+        let mut s = SMatrix::<f64, M, M>::from_fn(|a, b| pht[(idx[a], b)]);
+        for c in 0..M {
+            s[(c, c)] += r[c];
+        }
+        let chol = Cholesky::new(s).ok_or(EstimatorError::NotPositiveDefinite {
+            tick,
+            stage,
+            t_s: self.t_s,
+        })?;
+        let s_inv_nu = chol.solve(&nu);
+        let nis = nu.dot(&s_inv_nu);
+        let k = pht * chol.inverse();
+        self.x += k * nu;
+        let mut ikh = SMatrix::<f64, N, N>::identity();
+        for (c, &i) in idx.iter().enumerate() {
+            let mut col = ikh.column_mut(i);
+            col -= k.column(c);
+        }
+        let kr = SMatrix::<f64, N, M>::from_fn(|a, b| k[(a, b)] * r[b]);
+        self.p = ikh * self.p * ikh.transpose() + kr * k.transpose();
+        self.wrap_angles();
+        self.check(tick, stage)?;
+        Ok(nis)
+    }
+
+    /// Symmetrises `P`, then checks finiteness and positive definiteness.
+    fn check(&mut self, tick: u64, stage: Stage) -> Result<(), EstimatorError> {
+        self.p = (self.p + self.p.transpose()) * 0.5;
+        if !self.x.iter().all(|v| v.is_finite()) {
+            return Err(EstimatorError::NonFinite {
+                tick,
+                what: format!("state estimate after the {stage}"),
+            });
+        }
+        if !self.p.iter().all(|v| v.is_finite()) {
+            return Err(EstimatorError::NonFinite {
+                tick,
+                what: format!("covariance after the {stage}"),
+            });
+        }
+        if Cholesky::new(self.p).is_none() {
+            return Err(EstimatorError::NotPositiveDefinite {
+                tick,
+                stage,
+                t_s: self.t_s,
+            });
+        }
+        Ok(())
+    }
+
+    /// The attitude `Θ̂` [rad].
+    pub fn theta(&self) -> Vector3<f64> {
+        v3(&self.x, THETA_IDX)
+    }
+
+    /// Gyro bias estimate (zero without bias states).
+    pub fn gyro_bias(&self) -> Vector3<f64> {
+        if Self::HAS_BIAS {
+            v3(&self.x, BG_IDX)
+        } else {
+            Vector3::zeros()
+        }
+    }
+}
+
+/// Checks that a covariance is symmetric positive definite (exposed for tests and callers
+/// that assemble their own `P`).
+pub fn is_spd<const N: usize>(p: &SMatrix<f64, N, N>) -> bool {
+    p.iter().all(|v| v.is_finite()) && p == &p.transpose() && Cholesky::new(*p).is_some()
+}

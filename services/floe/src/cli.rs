@@ -1,0 +1,183 @@
+//! Command-line definitions and dispatch.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use clap::{Args, Parser, Subcommand};
+
+use crate::launch::Fault;
+
+#[derive(Parser)]
+#[command(name = "floe", version, about = "A distributed co-simulation of a REMUS 100 AUV under sea ice")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Cmd,
+}
+
+#[derive(Subcommand)]
+pub enum Cmd {
+    /// Benchmarks (`floe bench bus`).
+    Bench(BenchArgs),
+    /// The backbone's test chain: five seeded participants without physics.
+    #[command(subcommand)]
+    Testkit(TestkitCmd),
+    /// Writes the schema description and golden vectors (`schemas/`) from the Rust types.
+    Schemas {
+        /// Directory to write to.
+        #[arg(long, default_value = "schemas")]
+        out: PathBuf,
+    },
+}
+
+/// How to reach the bus (shared by every process of a run).
+#[derive(Args, Clone, Debug)]
+pub struct BusArgs {
+    /// Session id (second key segment); default: random.
+    #[arg(long)]
+    pub session: Option<String>,
+    /// A standard Zenoh JSON5 config file (e.g. client mode against a router).
+    #[arg(long)]
+    pub zenoh_config: Option<PathBuf>,
+    /// Zenoh endpoint(s) to connect to.
+    #[arg(long)]
+    pub connect: Vec<String>,
+    /// Zenoh endpoint(s) to listen on.
+    #[arg(long)]
+    pub listen: Vec<String>,
+    /// Join timeout [s]: how long to wait for every participant before tick 0.
+    #[arg(long, default_value_t = 15.0)]
+    pub join_timeout: f64,
+    /// Tick timeout [s]: how long one tick may take before the run fails.
+    #[arg(long, default_value_t = 3.0)]
+    pub tick_timeout: f64,
+}
+
+impl BusArgs {
+    pub fn options(&self, session: &str) -> floe_bus::BusOptions {
+        floe_bus::BusOptions {
+            session: session.to_string(),
+            zenoh_config: self.zenoh_config.clone(),
+            listen: self.listen.clone(),
+            connect: self.connect.clone(),
+            join_timeout: Duration::from_secs_f64(self.join_timeout),
+            tick_timeout: Duration::from_secs_f64(self.tick_timeout),
+        }
+    }
+}
+
+#[derive(Subcommand)]
+pub enum TestkitCmd {
+    /// Runs the chain and prints its digest.
+    Chain(ChainArgs),
+    /// One chain participant process (started by `floe testkit chain`).
+    Participant {
+        /// Which participant (chain0 … chain4).
+        name: String,
+        #[arg(long)]
+        seed: u64,
+        #[arg(long)]
+        decimate: bool,
+        #[arg(long, default_value_t = 0)]
+        pad: usize,
+        #[command(flatten)]
+        bus: BusArgs,
+    },
+}
+
+#[derive(Args, Clone, Debug)]
+pub struct ChainArgs {
+    /// `zenoh` (separate processes) or `in-process`.
+    #[arg(long, default_value = "zenoh")]
+    pub transport: String,
+    /// Ticks to run (0 … ticks−1).
+    #[arg(long, default_value_t = 1000)]
+    pub ticks: u64,
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// chain3 runs every 2nd tick.
+    #[arg(long)]
+    pub decimate: bool,
+    /// Payload padding bytes per sample.
+    #[arg(long, default_value_t = 0)]
+    pub pad: usize,
+    /// SIGKILL a participant when the clock reaches a tick: NAME@TICK.
+    #[arg(long)]
+    pub kill: Vec<Fault>,
+    /// SIGSTOP a participant when the clock reaches a tick: NAME@TICK.
+    #[arg(long)]
+    pub stop: Vec<Fault>,
+    /// Do not start this participant (the run must fail at the join timeout).
+    #[arg(long)]
+    pub absent: Vec<String>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub bus: BusArgs,
+}
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// What to benchmark: `bus`.
+    pub what: String,
+    /// Ticks of the chain run.
+    #[arg(long, default_value_t = 5000)]
+    pub ticks: u64,
+    /// Ping-pong round trips.
+    #[arg(long, default_value_t = 5000)]
+    pub pings: u64,
+    /// Payload bytes per sample.
+    #[arg(long, default_value_t = 256)]
+    pub payload: usize,
+    /// Write the table as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Internal: run as the echo side of the ping-pong.
+    #[arg(long, hide = true)]
+    pub echo: Option<String>,
+}
+
+/// A random session id (16 hex digits) from the clock and the process id, never reused by
+/// concurrent runs on one machine.
+pub fn new_session_id() -> String {
+    let t = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() as u64)
+        .unwrap_or(0);
+    format!("{:016x}", floe_bus::testkit::splitmix64(t ^ (u64::from(std::process::id()) << 32)))
+}
+
+pub fn main() -> i32 {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Cmd::Testkit(TestkitCmd::Chain(a)) => crate::testkit_cmd::chain(a),
+        Cmd::Testkit(TestkitCmd::Participant { name, seed, decimate, pad, bus }) => {
+            crate::testkit_cmd::participant(&name, seed, decimate, pad, &bus)
+        }
+        Cmd::Bench(a) => crate::bench::bench(a),
+        Cmd::Schemas { out } => write_schemas(&out),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("floe: error: {e:#}");
+            2
+        }
+    }
+}
+
+fn write_schemas(out: &std::path::Path) -> anyhow::Result<i32> {
+    use anyhow::Context;
+    std::fs::create_dir_all(out.join("golden"))?;
+    std::fs::write(out.join("schema.json"), floe_schemas::description_json())
+        .with_context(|| format!("writing {}", out.display()))?;
+    for (name, bytes, value) in floe_schemas::golden::all() {
+        std::fs::write(out.join("golden").join(format!("{name}.bin")), bytes)?;
+        std::fs::write(
+            out.join("golden").join(format!("{name}.json")),
+            serde_json::to_string_pretty(&value)? + "\n",
+        )?;
+    }
+    println!("wrote {}/schema.json and {}/golden/", out.display(), out.display());
+    Ok(0)
+}

@@ -1,0 +1,150 @@
+//! Starting participant processes and watching them: the process side of a distributed run.
+//!
+//! The clock's [`Watchdog`] polls every child: a child that exits before the run is over ends
+//! the run with an error naming it and the tick. The same watchdog carries the fault
+//! manipulators used by the tests (`--kill NAME@TICK`, `--stop NAME@TICK`): they act when the
+//! clock reaches that tick.
+
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use floe_bus::{BusError, Watchdog};
+
+/// A fault to inject into a child process at a tick.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fault {
+    pub participant: String,
+    pub tick: u64,
+    /// SIGKILL (true) or SIGSTOP (false).
+    pub kill: bool,
+}
+
+impl std::str::FromStr for Fault {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (p, t) = s
+            .split_once('@')
+            .ok_or_else(|| format!("`{s}`: expected PARTICIPANT@TICK"))?;
+        let tick = t.parse().map_err(|_| format!("`{s}`: tick `{t}` is not a whole number"))?;
+        Ok(Fault { participant: p.to_string(), tick, kill: true })
+    }
+}
+
+/// One started participant process.
+pub struct ChildProc {
+    pub name: String,
+    pub child: Child,
+}
+
+/// Finds a free loopback TCP port for the clock to listen on.
+pub fn free_port() -> std::io::Result<u16> {
+    let l = std::net::TcpListener::bind("127.0.0.1:0")?;
+    Ok(l.local_addr()?.port())
+}
+
+/// Starts `floe <args…>` as a child process (stdout to null, stderr inherited so participant
+/// errors reach the user).
+pub fn spawn_floe(name: &str, args: &[String]) -> std::io::Result<ChildProc> {
+    let exe = std::env::current_exe()?;
+    let child = Command::new(exe)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::inherit())
+        .spawn()?;
+    Ok(ChildProc { name: name.to_string(), child })
+}
+
+/// Starts an arbitrary command (a Python participant, say).
+pub fn spawn_command(name: &str, argv: &[String], extra_args: &[String]) -> std::io::Result<ChildProc> {
+    let (prog, rest) = argv
+        .split_first()
+        .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "empty command"))?;
+    let child = Command::new(prog)
+        .args(rest)
+        .args(extra_args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::inherit())
+        .spawn()?;
+    Ok(ChildProc { name: name.to_string(), child })
+}
+
+fn signal(pid: u32, sig: &str) {
+    let _ = Command::new("kill").arg(format!("-{sig}")).arg(pid.to_string()).status();
+}
+
+/// The watchdog over the children of a run.
+pub struct Children {
+    pub procs: Vec<ChildProc>,
+    pub faults: Vec<Fault>,
+    /// (participant, tick, wall time) of each injected fault.
+    pub injected: Vec<(String, u64, Instant)>,
+}
+
+impl Children {
+    pub fn new(procs: Vec<ChildProc>, faults: Vec<Fault>) -> Self {
+        Children { procs, faults, injected: Vec::new() }
+    }
+
+    /// Waits up to `grace` for every child to exit, then kills the rest (and resumes stopped
+    /// ones so they can die). Returns (name, exit status text) of each.
+    pub fn reap(&mut self, grace: Duration) -> Vec<(String, String)> {
+        let deadline = Instant::now() + grace;
+        let mut out = Vec::new();
+        for p in &mut self.procs {
+            loop {
+                match p.child.try_wait() {
+                    Ok(Some(st)) => {
+                        out.push((p.name.clone(), st.to_string()));
+                        break;
+                    }
+                    Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(10)),
+                    _ => {
+                        let _ = p.child.kill();
+                        signal(p.child.id(), "CONT");
+                        let st = p.child.wait().map(|s| s.to_string()).unwrap_or_default();
+                        out.push((p.name.clone(), format!("killed after the run ({st})")));
+                        break;
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        for p in &mut self.procs {
+            if let Ok(None) = p.child.try_wait() {
+                let _ = p.child.kill();
+                signal(p.child.id(), "CONT");
+                let _ = p.child.wait();
+            }
+        }
+    }
+}
+
+impl Watchdog for Children {
+    fn check(&mut self, tick: u64) -> Option<BusError> {
+        for f in &self.faults {
+            if tick >= f.tick && !self.injected.iter().any(|(p, _, _)| p == &f.participant) {
+                if let Some(p) = self.procs.iter_mut().find(|p| p.name == f.participant) {
+                    if f.kill {
+                        let _ = p.child.kill();
+                    } else {
+                        signal(p.child.id(), "STOP");
+                    }
+                    self.injected.push((f.participant.clone(), tick, Instant::now()));
+                }
+            }
+        }
+        for p in &mut self.procs {
+            if let Ok(Some(st)) = p.child.try_wait() {
+                return Some(BusError::Exited { participant: p.name.clone(), tick, status: st.to_string() });
+            }
+        }
+        None
+    }
+}

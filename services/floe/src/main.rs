@@ -1,0 +1,12 @@
+//! `floe`: run, sweep, replay and benchmark the co-simulation; also the entry point of every
+//! service process (`floe service NAME …`), so one binary serves the CLI and the services.
+
+mod bench;
+mod cli;
+mod launch;
+mod testkit_cmd;
+
+fn main() {
+    let code = cli::main();
+    std::process::exit(code);
+}
