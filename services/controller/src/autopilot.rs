@@ -97,7 +97,7 @@ impl HeadingAutopilot {
         }
     }
 
-    /// δ_r [rad] for heading ψ, desired ψ_d, yaw rate r.
+    /// δ_r \[rad\] for heading ψ, desired ψ_d, yaw rate r.
     pub fn step(&mut self, psi_rad: f64, psi_d_rad: f64, r_rad_s: f64, dt_s: f64) -> PidOutput {
         self.pid.update(wrap_pi(psi_rad - psi_d_rad), r_rad_s, dt_s)
     }
@@ -119,7 +119,7 @@ impl PitchAutopilot {
         }
     }
 
-    /// δ_s [rad] for pitch θ, desired θ_d, pitch rate q.
+    /// δ_s \[rad\] for pitch θ, desired θ_d, pitch rate q.
     pub fn step(&mut self, theta_rad: f64, theta_d_rad: f64, q_rad_s: f64, dt_s: f64) -> PidOutput {
         self.pid.update(theta_rad - theta_d_rad, q_rad_s, dt_s)
     }
@@ -141,7 +141,7 @@ impl VerticalAutopilot {
         }
     }
 
-    /// θ_d [rad] for the measured `value` (altitude a or depth z, m) and its desired value.
+    /// θ_d \[rad\] for the measured `value` (altitude a or depth z, m) and its desired value.
     pub fn step(&mut self, value_m: f64, desired_m: f64, dt_s: f64) -> PidOutput {
         self.pid.update(value_m - desired_m, 0.0, dt_s)
     }
@@ -168,7 +168,10 @@ mod tests {
         let (n, _) = sp.step(1.2, dt);
         assert!(n > 1.6, "{n}");
         let mut sp = SpeedAutopilot::new(&cfg, 1.6);
-        assert!((sp.step(1.3, dt).0 - 1.6).abs() < 1e-12, "bumpless at U = U_d");
+        assert!(
+            (sp.step(1.3, dt).0 - 1.6).abs() < 1e-12,
+            "bumpless at U = U_d"
+        );
         // Heading above desired -> positive rudder (negative yaw moment).
         let mut h = HeadingAutopilot::new(&cfg);
         assert!(h.step(0.2, 0.0, 0.0, dt).value > 0.0);
@@ -187,7 +190,10 @@ mod tests {
         let out = p.step(1.0, 0.0, 0.0, dt);
         assert_eq!(out.value, cfg.actuators.fin_limit_rad);
         let mut v = VerticalAutopilot::new(&cfg);
-        assert_eq!(v.step(100.0, 0.0, dt).value, cfg.vertical.pitch_ref_limit_rad);
+        assert_eq!(
+            v.step(100.0, 0.0, dt).value,
+            cfg.vertical.pitch_ref_limit_rad
+        );
     }
 
     /// Heading loop on a first-order Nomoto-like yaw model with the plant's sign

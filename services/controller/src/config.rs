@@ -61,6 +61,21 @@ pub enum PitchController {
     PreviewMpc,
 }
 
+/// How the MPC's first move q*_0 becomes θ_d between solves (θ_d(k) = θ_d(k−1) + q*_0·Δt in all
+/// modes; they differ in the pitch the MPC starts from and where θ_d is anchored).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ThetaDMode {
+    /// Thesis (section 3.4): the MPC starts from the measured pitch; θ_d is the running integral
+    /// of q, continuous across solves. θ_d can run away from a pitch loop that lags.
+    Integrate,
+    /// The MPC starts from the measured pitch; θ_d is reset to the measured pitch at each solve.
+    Reanchor,
+    /// The MPC treats θ_d as its pitch state: it starts from the current θ_d (a reference
+    /// generator that the pitch loop tracks); the altitude feedback closes the loop.
+    ReferenceState,
+}
+
 /// Gains of a PID law `u = kp·e + ki·∫e dt + kd·rate` (units per loop, see the field owner).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -109,7 +124,7 @@ pub struct SpeedConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorLimits {
-    /// Fin angle limit for rudder and stern fins [rad] (±30°).
+    /// Fin angle limit for rudder and stern fins \[rad\] (±30°).
     pub fin_limit_rad: f64,
     /// Lowest shaft speed the controller commands [rev/s].
     pub shaft_min_rev_s: f64,
@@ -121,15 +136,20 @@ pub struct ActuatorLimits {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LosConfig {
-    /// Look-ahead distance Δ [m] (Table C.2: 20 m).
+    /// Look-ahead distance Δ \[m\] (Table C.2: 20 m).
     pub look_ahead_m: f64,
-    /// Acceptance radius R_acc [m] (Table C.2: 10 m).
+    /// Acceptance radius R_acc \[m\] (Table C.2: 10 m).
     pub acceptance_radius_m: f64,
     /// Subtract the crab angle β = asin(v/U) from the desired course (eq. 2.47). `false` steers
     /// the course directly as heading (for comparison).
     pub crab_compensation: bool,
     /// Below this speed U [m/s] β is taken as 0 (asin(v/U) is ill-conditioned near U = 0).
     pub crab_min_speed_mps: f64,
+    /// Time constant \[s\] of a first-order low-pass on β (0 = eq. 2.47 as printed). The raw
+    /// β = asin(v/U) includes the sway of the vehicle's own turning, which feeds the rudder back
+    /// into ψ_d and erodes the heading loop's damping (a ±1° heading limit cycle with the thesis
+    /// gains on the thesis plant); a current's crab angle is slow, so filtering it loses nothing.
+    pub crab_filter_s: f64,
     /// The survey route [N, E] in metres (Table B.1). The first segment runs from the start
     /// position to the first waypoint.
     pub waypoints_ne_m: Vec<[f64; 2]>,
@@ -143,11 +163,11 @@ pub struct VerticalConfig {
     pub altitude_source: AltitudeSource,
     /// Law producing θ_d in the survey phase.
     pub pitch_controller: PitchController,
-    /// Desired depth for `altitude_source = "depth"` [m] (sensor cases: 15 m).
+    /// Desired depth for `altitude_source = "depth"` \[m\] (sensor cases: 15 m).
     pub desired_depth_m: f64,
-    /// Desired altitude for `altitude_source = "fixed_altitude"` [m] (not given by the thesis).
+    /// Desired altitude for `altitude_source = "fixed_altitude"` \[m\] (not given by the thesis).
     pub fixed_altitude_m: f64,
-    /// Saturation of the desired pitch θ_d from the altitude/depth PI [rad] (±15°, the pitch
+    /// Saturation of the desired pitch θ_d from the altitude/depth PI \[rad\] (±15°, the pitch
     /// limit of Table 4.3).
     pub pitch_ref_limit_rad: f64,
 }
@@ -160,7 +180,7 @@ pub struct UhiLawConfig {
     pub radiance_threshold: f64,
     /// Reaction coefficient r [m per W m⁻² sr⁻¹ nm⁻¹].
     pub reaction_coefficient: f64,
-    /// Minimum desired altitude a_des^min [m].
+    /// Minimum desired altitude a_des^min \[m\].
     pub min_desired_altitude_m: f64,
     /// Pitch margin k_θ [m/rad]: a_min,eff = a_des^min + k_θ·max(0, θ) (section 4.5: the more the
     /// nose points up at the ice, the stricter the minimum). 0 = the thesis law.
@@ -171,7 +191,7 @@ pub struct UhiLawConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MpcConfig {
-    /// Sample time T [s] (0.2 s); a whole multiple of the controller tick.
+    /// Sample time T \[s\] (0.2 s); a whole multiple of the controller tick.
     pub dt_s: f64,
     /// Horizon N for `pitch_controller = "mpc"` (10).
     pub horizon_steps: usize,
@@ -179,11 +199,11 @@ pub struct MpcConfig {
     pub preview_horizon_steps: usize,
     /// Pitch-rate limit q_lim [rad/s] (15°/s).
     pub q_limit_rad_s: f64,
-    /// Pitch limit θ_lim [rad] (±15°), a hard constraint.
+    /// Pitch limit θ_lim \[rad\] (±15°), a hard constraint.
     pub theta_limit_rad: f64,
-    /// Lower depth limit [m] (0 m), a soft constraint.
+    /// Lower depth limit \[m\] (0 m), a soft constraint.
     pub depth_min_m: f64,
-    /// Upper depth limit [m] (15 m), a soft constraint.
+    /// Upper depth limit \[m\] (15 m), a soft constraint.
     pub depth_max_m: f64,
     /// Surge penalty Q_x (0). Surge has no reference (section 3.4), so it must be 0.
     pub q_x: f64,
@@ -203,29 +223,33 @@ pub struct MpcConfig {
     /// Cap on sequential-QP iterations per solve (linearise, solve, repeat).
     pub sqp_max_iterations: u32,
     /// SQP stops when the linearised model used by the last QP predicts the depth of the exact
-    /// rollout under its solution within this [m] (the next linearisation would change nothing
+    /// rollout under its solution within this \[m\] (the next linearisation would change nothing
     /// that matters), or when max |Δq| between iterates is below 1e-9 rad/s.
     pub sqp_tolerance_m: f64,
     /// Clarabel's `max_iter` per QP; reaching it is a failed solve (fallback).
     pub solver_max_iterations: u32,
-    /// `false` (thesis): θ_d is the running integral of the MPC's q, continuous across solves.
-    /// `true`: θ_d is reset to the measured pitch at every solve before integrating q.
-    pub reanchor_theta_d: bool,
+    /// How the MPC's pitch rate becomes the desired pitch θ_d (see [`ThetaDMode`]).
+    pub theta_d_mode: ThetaDMode,
+    /// Time constant \[s\] of the low-pass estimate of the heave part of the depth rate that the
+    /// MPC model lacks (δ = ḋ − (−u sin θ) = v sin φ cos θ + w cos φ cos θ, from the estimate),
+    /// added to the model as a constant over the horizon (offset-free MPC, beyond the thesis).
+    /// 0 = off: eq. 3.11 as printed.
+    pub heave_filter_s: f64,
 }
 
 /// The whole controller configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerConfig {
-    /// Controller tick Δt [s] (0.04 s).
+    /// Controller tick Δt \[s\] (0.04 s).
     pub dt_s: f64,
     /// Speed autopilot (Table C.1).
     pub speed: SpeedConfig,
-    /// Heading PID gains (Table C.1: 1.6, 0.2, 1.5) on ψ−ψ_d [rad], r [rad/s] → δ_r [rad].
+    /// Heading PID gains (Table C.1: 1.6, 0.2, 1.5) on ψ−ψ_d \[rad\], r [rad/s] → δ_r \[rad\].
     pub heading: PidGains,
-    /// Pitch PID gains (Table C.1: 1.5, 0.15, 1.9) on θ−θ_d [rad], q [rad/s] → δ_s [rad].
+    /// Pitch PID gains (Table C.1: 1.5, 0.15, 1.9) on θ−θ_d \[rad\], q [rad/s] → δ_s \[rad\].
     pub pitch: PidGains,
-    /// Altitude/depth PI gains (Table C.1: 0.05, 0.001) on a−a_d [m] → θ_d [rad].
+    /// Altitude/depth PI gains (Table C.1: 0.05, 0.001) on a−a_d \[m\] → θ_d \[rad\].
     pub altitude: PiGains,
     /// Actuator limits.
     pub actuators: ActuatorLimits,
@@ -274,6 +298,7 @@ impl LosConfig {
             acceptance_radius_m: 10.0,
             crab_compensation: true,
             crab_min_speed_mps: 0.1,
+            crab_filter_s: 0.0,
             waypoints_ne_m: THESIS_WAYPOINTS_NE_M.to_vec(),
         }
     }
@@ -332,7 +357,8 @@ impl MpcConfig {
             sqp_max_iterations: 3,
             sqp_tolerance_m: 1.0e-4,
             solver_max_iterations: 50,
-            reanchor_theta_d: false,
+            theta_d_mode: ThetaDMode::Integrate,
+            heave_filter_s: 0.0,
         }
     }
 }
@@ -409,7 +435,10 @@ impl ControllerConfig {
             return Err(ConfigError::new(
                 "controller.mpc.dt_s",
                 self.mpc.dt_s,
-                &format!("a whole multiple (>= 1) of controller.dt_s = {} s", self.dt_s),
+                &format!(
+                    "a whole multiple (>= 1) of controller.dt_s = {} s",
+                    self.dt_s
+                ),
             ));
         }
         Ok(())
@@ -420,7 +449,11 @@ fn finite(field: &str, v: f64, unit: &str) -> Result<(), ConfigError> {
     if v.is_finite() {
         Ok(())
     } else {
-        Err(ConfigError::new(field, v, &format!("a finite value in {unit}")))
+        Err(ConfigError::new(
+            field,
+            v,
+            &format!("a finite value in {unit}"),
+        ))
     }
 }
 fn pos(field: &str, v: f64, unit: &str) -> Result<(), ConfigError> {
@@ -474,8 +507,16 @@ impl ActuatorLimits {
                 "in (0, pi/2) rad",
             ));
         }
-        finite(&format!("{f}.shaft_min_rev_s"), self.shaft_min_rev_s, "rev/s")?;
-        finite(&format!("{f}.shaft_max_rev_s"), self.shaft_max_rev_s, "rev/s")?;
+        finite(
+            &format!("{f}.shaft_min_rev_s"),
+            self.shaft_min_rev_s,
+            "rev/s",
+        )?;
+        finite(
+            &format!("{f}.shaft_max_rev_s"),
+            self.shaft_max_rev_s,
+            "rev/s",
+        )?;
         if self.shaft_max_rev_s <= self.shaft_min_rev_s {
             return Err(ConfigError::new(
                 &format!("{f}.shaft_max_rev_s"),
@@ -500,6 +541,7 @@ impl LosConfig {
             self.crab_min_speed_mps,
             "m/s",
         )?;
+        nonneg(&format!("{f}.crab_filter_s"), self.crab_filter_s, "s")?;
         if self.waypoints_ne_m.is_empty() {
             return Err(ConfigError::new(
                 &format!("{f}.waypoints_ne_m"),
@@ -566,7 +608,11 @@ impl MpcConfig {
             ("preview_horizon_steps", self.preview_horizon_steps),
         ] {
             if !(1..=200).contains(&n) {
-                return Err(ConfigError::new(&format!("{f}.{name}"), n, "in 1..=200 steps"));
+                return Err(ConfigError::new(
+                    &format!("{f}.{name}"),
+                    n,
+                    "in 1..=200 steps",
+                ));
             }
         }
         pos(&format!("{f}.q_limit_rad_s"), self.q_limit_rad_s, "rad/s")?;
@@ -614,11 +660,8 @@ impl MpcConfig {
                 "in 1..=20",
             ));
         }
-        pos(
-            &format!("{f}.sqp_tolerance_m"),
-            self.sqp_tolerance_m,
-            "m",
-        )?;
+        pos(&format!("{f}.sqp_tolerance_m"), self.sqp_tolerance_m, "m")?;
+        nonneg(&format!("{f}.heave_filter_s"), self.heave_filter_s, "s")?;
         if !(1..=10_000).contains(&self.solver_max_iterations) {
             return Err(ConfigError::new(
                 &format!("{f}.solver_max_iterations"),

@@ -20,16 +20,19 @@
 //!    commanded target depth, else the depth held when the abort began. Before any altitude
 //!    information exists, altitude targets fall back to holding the initial depth;
 //! 7. desired pitch θ_d: in Survey with `pitch_controller = mpc | preview_mpc`, the MPC solves on
-//!    ticks with `tick % (T/Δt) == 0`; θ_d(k) = θ_d(k−1) + q*_0·Δt on the solve tick and the ticks
-//!    up to the next solve (the thesis' kinematic integration of q), clamped to ±θ_lim. A failed
-//!    solve, and any tick where the MPC is not engaged, uses the altitude/depth PI of eq. 2.42, with
-//!    its integrator preloaded at each switch so θ_d is continuous (bumpless transfer);
+//!    ticks with `tick mod (T/Δt) = 0`; θ_d(k) = θ_d(k−1) + q*_0·Δt on the solve tick and the ticks
+//!    up to the next solve (the thesis' kinematic integration of q), clamped to ±θ_lim. The MPC
+//!    starts from the measured θ (`theta_d_mode = integrate`, thesis; `reanchor` also resets θ_d
+//!    to the measured θ at each solve) or from θ_d itself (`reference_state`). A failed solve, and
+//!    any tick where the MPC is not engaged (other phases; before its first solve tick), uses the
+//!    altitude/depth PI of eq. 2.42, its integrator preloaded at each MPC → PI switch so θ_d is
+//!    continuous (bumpless transfer); the MPC resumes from the current θ_d;
 //! 8. pitch autopilot (θ − θ_d, q → δ_s).
 
 use serde::{Deserialize, Serialize};
 
 use crate::autopilot::{HeadingAutopilot, PitchAutopilot, SpeedAutopilot, VerticalAutopilot};
-use crate::config::{AltitudeSource, ControllerConfig, PitchController};
+use crate::config::{AltitudeSource, ControllerConfig, PitchController, ThetaDMode};
 use crate::error::{check_finite, ControllerError};
 use crate::los::{Los, LosOutput};
 use crate::mpc::{AltitudeMpc, MpcPoint, MpcProblem, MpcStatus};
@@ -42,7 +45,7 @@ use crate::wrap_pi;
 /// The navigation state estimate (or the truth, when the lead runs "perfect" mode).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StateEstimate {
-    /// Time stamp of the estimate [s].
+    /// Time stamp of the estimate \[s\].
     pub t_s: f64,
     /// η = [N, E, D (m), φ, θ, ψ (rad)], NED, ZYX Euler angles.
     pub eta: [f64; 6],
@@ -55,16 +58,16 @@ pub struct StateEstimate {
 pub struct UhiSample {
     /// Radiance L [W m⁻² sr⁻¹ nm⁻¹].
     pub radiance: f64,
-    /// Altitude to the ice measured by the UHI [m].
+    /// Altitude to the ice measured by the UHI \[m\].
     pub altitude_m: f64,
 }
 
 /// One look-ahead ice-draft sample.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LookAheadSample {
-    /// Horizontal distance ahead of the vehicle where the draft was measured [m] (> 0).
+    /// Horizontal distance ahead of the vehicle where the draft was measured \[m\] (> 0).
     pub distance_m: f64,
-    /// Ice draft there [m].
+    /// Ice draft there \[m\].
     pub draft_m: f64,
 }
 
@@ -87,7 +90,7 @@ pub enum MissionPhase {
 pub struct MissionCommand {
     /// Phase.
     pub phase: MissionPhase,
-    /// Target depth [m] for Descent/Return/Abort (ignored in Survey).
+    /// Target depth \[m\] for Descent/Return/Abort (ignored in Survey).
     pub target_depth_m: Option<f64>,
     /// Return route [N, E] m for Return/Abort (empty: hold the heading).
     pub return_waypoints_ne_m: Vec<[f64; 2]>,
@@ -111,7 +114,7 @@ pub struct ControllerInputs {
     pub estimate: StateEstimate,
     /// The UHI sample of this tick, if any.
     pub uhi: Option<UhiSample>,
-    /// Ice draft estimate t = depth − UHI altitude [m], if known.
+    /// Ice draft estimate t = depth − UHI altitude \[m\], if known.
     pub ice_draft_m: Option<f64>,
     /// Look-ahead draft sample of this tick, if any.
     pub look_ahead: Option<LookAheadSample>,
@@ -124,11 +127,11 @@ pub struct ControllerInputs {
 pub struct ControllerInitial {
     /// Start of the first LOS segment [N, E] m (section 3.1: [225, 50]).
     pub start_ne_m: [f64; 2],
-    /// Depth held until altitude information exists [m] (10 m or 15 m, section 3.1).
+    /// Depth held until altitude information exists \[m\] (10 m or 15 m, section 3.1).
     pub depth_m: f64,
     /// Shaft speed the speed integrator is preloaded to [rev/s] (bumpless start at U = U_d).
     pub shaft_rev_s: f64,
-    /// Initial desired pitch θ_d [rad] (normally the initial pitch).
+    /// Initial desired pitch θ_d \[rad\] (normally the initial pitch).
     pub pitch_rad: f64,
 }
 
@@ -137,9 +140,9 @@ pub struct ControllerInitial {
 pub struct ActuatorCommand {
     /// Shaft speed n [rev/s].
     pub shaft_rev_s: f64,
-    /// Stern-fin angle δ_s [rad].
+    /// Stern-fin angle δ_s \[rad\].
     pub delta_s_rad: f64,
-    /// Rudder angle δ_r [rad].
+    /// Rudder angle δ_r \[rad\].
     pub delta_r_rad: f64,
 }
 
@@ -170,17 +173,17 @@ pub enum PitchRefSource {
 pub struct References {
     /// Desired speed U_d [m/s].
     pub speed_mps: f64,
-    /// Desired course χ_d [rad].
+    /// Desired course χ_d \[rad\].
     pub course_rad: f64,
-    /// Desired heading ψ_d [rad].
+    /// Desired heading ψ_d \[rad\].
     pub heading_rad: f64,
-    /// Desired pitch θ_d [rad].
+    /// Desired pitch θ_d \[rad\].
     pub pitch_rad: f64,
     /// Kind of vertical target.
     pub vertical_target: VerticalTarget,
-    /// Desired altitude a_d [m] (altitude targets).
+    /// Desired altitude a_d \[m\] (altitude targets).
     pub altitude_m: Option<f64>,
-    /// Desired depth [m]: the target for depth targets, draft + a_d for altitude targets when the
+    /// Desired depth \[m\]: the target for depth targets, draft + a_d for altitude targets when the
     /// draft is known.
     pub depth_m: Option<f64>,
 }
@@ -204,11 +207,11 @@ pub struct LosState {
     pub route: RouteKind,
     /// 0-based index of the waypoint steered to (= route length once complete).
     pub active_index: usize,
-    /// Cross-track error [m] (positive to starboard of the path).
+    /// Cross-track error \[m\] (positive to starboard of the path).
     pub cross_track_m: f64,
     /// Look-ahead point [N, E] m.
     pub look_ahead_ne_m: [f64; 2],
-    /// Crab angle β used [rad].
+    /// Crab angle β used \[rad\].
     pub crab_rad: f64,
     /// The route's last waypoint has been reached.
     pub complete: bool,
@@ -299,7 +302,7 @@ pub struct MpcDiagnostics {
 pub struct ControllerOutputs {
     /// Tick.
     pub tick: u64,
-    /// Simulation time tick·Δt [s].
+    /// Simulation time tick·Δt \[s\].
     pub t_s: f64,
     /// Actuator command (applied by the plant at tick + 1).
     pub actuator: ActuatorCommand,
@@ -307,9 +310,9 @@ pub struct ControllerOutputs {
     pub references: References,
     /// Which law produced θ_d.
     pub pitch_ref_source: PitchRefSource,
-    /// Estimated altitude â used [m] (None before any altitude information).
+    /// Estimated altitude â used \[m\] (None before any altitude information).
     pub altitude_estimate_m: Option<f64>,
-    /// Ice draft used [m].
+    /// Ice draft used \[m\].
     pub ice_draft_m: Option<f64>,
     /// UHI-law evaluation of this tick (None when no UHI sample).
     pub uhi_law: Option<UhiLawOutput>,
@@ -327,6 +330,16 @@ pub struct ControllerOutputs {
     pub mpc: MpcDiagnostics,
 }
 
+/// Per-tick gain of the crab-angle low-pass: α = 1 − exp(−Δt/τ), 1 when τ = 0 (unfiltered).
+fn crab_alpha(cfg: &ControllerConfig) -> f64 {
+    let tau = cfg.los.crab_filter_s;
+    if tau > 0.0 {
+        1.0 - (-cfg.dt_s / tau).exp()
+    } else {
+        1.0
+    }
+}
+
 /// The controller.
 #[derive(Debug, Clone)]
 pub struct Controller {
@@ -341,7 +354,7 @@ pub struct Controller {
     pitch: PitchAutopilot,
     mpc: Option<AltitudeMpc>,
     preview: DraftPreview,
-    phase: MissionPhase,
+    phase: Option<MissionPhase>,
     initial_depth_m: f64,
     abort_depth_m: Option<f64>,
     draft_m: Option<f64>,
@@ -352,6 +365,7 @@ pub struct Controller {
     theta_d_rad: f64,
     last_source: PitchRefSource,
     mpc_engaged_q: Option<f64>,
+    heave_estimate_mps: Option<f64>,
     mpc_last_status: Option<MpcStatus>,
     mpc_first_move: f64,
     mpc_solves: u64,
@@ -361,7 +375,10 @@ pub struct Controller {
 
 impl Controller {
     /// Validates the config and builds the controller.
-    pub fn new(cfg: &ControllerConfig, initial: &ControllerInitial) -> Result<Self, ControllerError> {
+    pub fn new(
+        cfg: &ControllerConfig,
+        initial: &ControllerInitial,
+    ) -> Result<Self, ControllerError> {
         cfg.validate()?;
         for (what, v) in [
             ("initial.start_ne_m[0]", initial.start_ne_m[0]),
@@ -387,6 +404,7 @@ impl Controller {
                 l.acceptance_radius_m,
                 l.crab_compensation,
                 l.crab_min_speed_mps,
+                crab_alpha(cfg),
                 l.waypoints_ne_m.clone(),
                 initial.start_ne_m,
             ),
@@ -398,7 +416,7 @@ impl Controller {
             pitch: PitchAutopilot::new(cfg),
             mpc,
             preview: DraftPreview::default(),
-            phase: MissionPhase::Survey,
+            phase: None,
             initial_depth_m: initial.depth_m,
             abort_depth_m: None,
             draft_m: None,
@@ -409,6 +427,7 @@ impl Controller {
             theta_d_rad: initial.pitch_rad,
             last_source: PitchRefSource::Pid,
             mpc_engaged_q: None,
+            heave_estimate_mps: None,
             mpc_last_status: None,
             mpc_first_move: 0.0,
             mpc_solves: 0,
@@ -430,8 +449,22 @@ impl Controller {
 
     fn check_inputs(tick: u64, i: &ControllerInputs) -> Result<(), ControllerError> {
         check_finite("estimate.t_s", i.estimate.t_s, tick)?;
-        const ETA: [&str; 6] = ["eta[0] (N)", "eta[1] (E)", "eta[2] (D)", "eta[3] (phi)", "eta[4] (theta)", "eta[5] (psi)"];
-        const NU: [&str; 6] = ["nu[0] (u)", "nu[1] (v)", "nu[2] (w)", "nu[3] (p)", "nu[4] (q)", "nu[5] (r)"];
+        const ETA: [&str; 6] = [
+            "eta[0] (N)",
+            "eta[1] (E)",
+            "eta[2] (D)",
+            "eta[3] (phi)",
+            "eta[4] (theta)",
+            "eta[5] (psi)",
+        ];
+        const NU: [&str; 6] = [
+            "nu[0] (u)",
+            "nu[1] (v)",
+            "nu[2] (w)",
+            "nu[3] (p)",
+            "nu[4] (q)",
+            "nu[5] (r)",
+        ];
         for k in 0..6 {
             check_finite(&format!("estimate.{}", ETA[k]), i.estimate.eta[k], tick)?;
             check_finite(&format!("estimate.{}", NU[k]), i.estimate.nu[k], tick)?;
@@ -458,14 +491,26 @@ impl Controller {
             check_finite("command.target_depth_m", d, tick)?;
         }
         for (k, wp) in i.command.return_waypoints_ne_m.iter().enumerate() {
-            check_finite(&format!("command.return_waypoints_ne_m[{k}][0]"), wp[0], tick)?;
-            check_finite(&format!("command.return_waypoints_ne_m[{k}][1]"), wp[1], tick)?;
+            check_finite(
+                &format!("command.return_waypoints_ne_m[{k}][0]"),
+                wp[0],
+                tick,
+            )?;
+            check_finite(
+                &format!("command.return_waypoints_ne_m[{k}][1]"),
+                wp[1],
+                tick,
+            )?;
         }
         Ok(())
     }
 
     /// One controller tick.
-    pub fn step(&mut self, tick: u64, inputs: &ControllerInputs) -> Result<ControllerOutputs, ControllerError> {
+    pub fn step(
+        &mut self,
+        tick: u64,
+        inputs: &ControllerInputs,
+    ) -> Result<ControllerOutputs, ControllerError> {
         Self::check_inputs(tick, inputs)?;
         if let Some(last) = self.last_tick {
             if tick <= last {
@@ -485,17 +530,19 @@ impl Controller {
         let cmd = &inputs.command;
         let mut events = Vec::new();
 
-        // Phase bookkeeping.
-        if cmd.phase != self.phase {
-            events.push(ControllerEvent::PhaseChanged {
-                tick,
-                from: self.phase,
-                to: cmd.phase,
-            });
+        // Phase bookkeeping (the first tick sets the phase without an event).
+        if self.phase != Some(cmd.phase) {
+            if let Some(from) = self.phase {
+                events.push(ControllerEvent::PhaseChanged {
+                    tick,
+                    from,
+                    to: cmd.phase,
+                });
+            }
             if cmd.phase == MissionPhase::Abort {
                 self.abort_depth_m = Some(depth_m);
             }
-            self.phase = cmd.phase;
+            self.phase = Some(cmd.phase);
         }
 
         // 2. Guidance.
@@ -563,6 +610,16 @@ impl Controller {
             self.preview.push(la.distance_m, la.draft_m);
         }
 
+        // Heave part of the depth rate for the offset-free MPC option: δ = v sinφ cosθ + w cosφ cosθ,
+        // low-pass filtered (exact first-order discretisation), initialised with the first value.
+        if self.cfg.mpc.heave_filter_s > 0.0 {
+            let phi = est.eta[3];
+            let raw = theta.cos() * (v * phi.sin() + w * phi.cos());
+            let alpha = 1.0 - (-dt / self.cfg.mpc.heave_filter_s).exp();
+            let h = self.heave_estimate_mps.get_or_insert(raw);
+            *h += alpha * (raw - *h);
+        }
+
         // 5. UHI law.
         let mut uhi_out = None;
         if let Some(s) = &inputs.uhi {
@@ -591,7 +648,7 @@ impl Controller {
 
         // 6. Vertical target: (kind, value).
         let (target, target_value) = self.vertical_target(cmd, altitude_est.is_some());
-        let survey_like = self.phase == MissionPhase::Survey;
+        let survey_like = cmd.phase == MissionPhase::Survey;
 
         // 7. Desired pitch.
         let measured = match target {
@@ -616,7 +673,7 @@ impl Controller {
         }
         if mpc_in_use {
             mpc_diag.engaged = true;
-            if tick % self.mpc_period == 0 {
+            if tick.is_multiple_of(self.mpc_period) {
                 let sol = self.solve_mpc(inputs, target, target_value);
                 self.mpc_solves += 1;
                 self.mpc_last_status = Some(sol.status);
@@ -630,7 +687,7 @@ impl Controller {
                     self.mpc_first_move = q0;
                     mpc_diag.first_move_rad_s = q0;
                     mpc_diag.predicted = sol.predicted;
-                    if self.cfg.mpc.reanchor_theta_d {
+                    if self.cfg.mpc.theta_d_mode == ThetaDMode::Reanchor {
                         self.theta_d_rad = theta;
                     }
                 } else {
@@ -658,7 +715,8 @@ impl Controller {
             pitch_ref_saturated = raw.abs() > lim;
         } else {
             if self.last_source == PitchRefSource::Mpc {
-                self.vertical.preload(self.theta_d_rad, measured, target_value);
+                self.vertical
+                    .preload(self.theta_d_rad, measured, target_value);
             }
             let out = self.vertical.step(measured, target_value, dt);
             self.theta_d_rad = out.value;
@@ -670,7 +728,9 @@ impl Controller {
         let stern = self.pitch.step(theta, self.theta_d_rad, q, dt);
 
         let (alt_ref, depth_ref) = match target {
-            VerticalTarget::Altitude => (Some(target_value), self.draft_m.map(|d| d + target_value)),
+            VerticalTarget::Altitude => {
+                (Some(target_value), self.draft_m.map(|d| d + target_value))
+            }
             VerticalTarget::Depth => (None, Some(target_value)),
         };
         let outputs = ControllerOutputs {
@@ -748,6 +808,7 @@ impl Controller {
                             l.acceptance_radius_m,
                             l.crab_compensation,
                             l.crab_min_speed_mps,
+                            crab_alpha(&self.cfg),
                             cmd.return_waypoints_ne_m.clone(),
                             pos,
                         ));
@@ -801,20 +862,24 @@ impl Controller {
     ) -> crate::mpc::MpcSolution {
         let cfg = &self.cfg.mpc;
         let est = &inputs.estimate;
-        let theta0 = est.eta[4];
+        let theta0 = match cfg.theta_d_mode {
+            ThetaDMode::ReferenceState => self.theta_d_rad,
+            ThetaDMode::Integrate | ThetaDMode::Reanchor => est.eta[4],
+        };
         let u = est.nu[0];
+        let heave = self.heave_estimate_mps.unwrap_or(0.0);
         let mpc = self.mpc.as_mut().expect("solve_mpc only with an MPC");
         let n = mpc.horizon();
         let draft_now = self.draft_m;
         let preview = self.cfg.vertical.pitch_controller == PitchController::PreviewMpc
             && self.preview.has_samples();
         // Draft over the horizon, k = 0..N: held, or previewed at the along-track distance
-        // u·cos θ_0·kT.
+        // u·cos θ·kT (measured θ).
         let draft: Vec<f64> = (0..=n)
             .map(|k| match draft_now {
                 Some(t0) if preview => self
                     .preview
-                    .draft_at(u * theta0.cos() * k as f64 * cfg.dt_s, t0),
+                    .draft_at(u * est.eta[4].cos() * k as f64 * cfg.dt_s, t0),
                 Some(t0) => t0,
                 None => 0.0,
             })
@@ -825,7 +890,7 @@ impl Controller {
                 VerticalTarget::Depth => target_value,
             })
             .collect();
-        let floor = min_altitude(&self.cfg.uhi_law, theta0);
+        let floor = min_altitude(&self.cfg.uhi_law, est.eta[4]);
         let lower: Vec<f64> = (1..=n)
             .map(|k| {
                 if cfg.altitude_floor && draft_now.is_some() {
@@ -840,6 +905,7 @@ impl Controller {
             theta0_rad: theta0,
             depth0_m: est.eta[2],
             surge_mps: u,
+            heave_mps: heave,
             depth_ref_m: &depth_ref,
             depth_lower_m: &lower,
             depth_upper_m: &upper,

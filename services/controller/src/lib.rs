@@ -18,6 +18,32 @@
 //! (radiance, altitude); ice draft; look-ahead draft; mission command. Output: the actuator command
 //! ξ = [n (rev/s), δ_s, δ_r (rad)] (eq. 2.39) with references, modes, events and diagnostics.
 //!
+//! ## Choices and deviations from the thesis (each documented where it is implemented)
+//!
+//! * **Speed law sign and units** ([`autopilot`], [`config::SpeedConfig`]): eq. 2.40 as printed
+//!   (n = k_p(U − U_d) + …) is positive feedback; the law uses U_d − U. Table C.1's 300/100/1 are
+//!   read as rpm gains (÷60 → rev/s); the third value is a derivative gain on the measured dU/dt.
+//! * **Heading, pitch, altitude laws** (eq. 2.41–2.43) are used as printed: with the plant's
+//!   actuator signs (x_fin < 0: +δ_r → N < 0, +δ_s → M < 0, nose down) they are stable.
+//! * **MPC cost** ([`mpc`]): stage costs on the predicted states k = 1..N (eq. 2.8 sums
+//!   k = 0..N−1, which leaves the last move without effect); Q_x must be 0 (no surge reference).
+//!   Depth limits are soft (slacks, heavily penalised); |q| and |θ| limits are hard.
+//! * **MPC discretisation**: exact for a pitch rate held over T; solved as a sequential QP
+//!   (≤ `sqp_max_iterations` QPs) on Clarabel in the sparse (non-condensed) form.
+//! * **θ_d from the MPC** ([`config::ThetaDMode`]): `integrate` (thesis, default) integrates q
+//!   from the measured pitch; on the floe plant with the Table C.1 pitch gains it runs away in a
+//!   closed-loop altitude step (θ_d keeps integrating while the pitch loop lags: a ±15°
+//!   oscillation). `reference_state` (the MPC plans from θ_d itself) with `heave_filter_s = 5`
+//!   (offset-free heave estimate) settles cleanly; both are options.
+//! * **Crab angle** ([`config::LosConfig::crab_filter_s`]): eq. 2.47's β = asin(v/U) unfiltered
+//!   (default) gives a ±1° heading limit cycle on the floe plant; a 5 s low-pass removes it.
+//! * **Beyond the thesis** (options, off in the thesis constructors): pitch-dependent minimum
+//!   altitude (section 4.5), MPC altitude floor, preview MPC from a look-ahead draft sensor.
+//! * **Mission phases**: Descent/Return use the commanded target depth if any, else the survey
+//!   law; Abort holds the commanded depth (else the depth at the abort); Return/Abort follow the
+//!   return route from the current estimate, or hold the heading when it is empty; the MPC runs in
+//!   Survey only.
+//!
 //! **Architecture invariant:** this library knows nothing about the bus, files, clocks or the
 //! environment; `step` is deterministic (no hash-map iteration, no randomness, no threads). The
 //! `shell` feature adds the bus binary.
@@ -34,7 +60,7 @@ pub mod uhi_law;
 
 pub use config::{
     ActuatorLimits, AltitudeSource, ControllerConfig, LosConfig, MpcConfig, PiGains, PidGains,
-    PitchController, SpeedConfig, UhiLawConfig, VerticalConfig, THESIS_WAYPOINTS_NE_M,
+    PitchController, SpeedConfig, ThetaDMode, UhiLawConfig, VerticalConfig, THESIS_WAYPOINTS_NE_M,
 };
 pub use controller::{
     ActuatorCommand, Controller, ControllerEvent, ControllerInitial, ControllerInputs,
@@ -45,7 +71,7 @@ pub use error::{ConfigError, ControllerError};
 pub use mpc::{bench_mpc, MpcPoint, MpcStatus};
 pub use uhi_law::{LowRadianceInterval, UhiLawOutput, UhiMode};
 
-/// Wraps an angle to (−π, π] [rad]: x − 2π·k with `rem_euclid`, exact for the Python port
+/// Wraps an angle to (−π, π] \[rad\]: x − 2π·k with `rem_euclid`, exact for the Python port
 /// (`math.fmod`-free: r = x mod 2π in [0, 2π), then r − 2π if r > π).
 pub fn wrap_pi(x: f64) -> f64 {
     let two_pi = 2.0 * std::f64::consts::PI;
@@ -65,8 +91,23 @@ mod tests {
     /// wrap_pi maps into (−π, π] and preserves the angle modulo 2π.
     #[test]
     fn wrap_table() {
-        for (x, y) in [(0.0, 0.0), (PI, PI), (-PI, PI), (3.0 * PI, PI), (1.5 * PI, -0.5 * PI), (-0.1, -0.1), (7.0, 7.0 - 2.0 * PI)] {
-            assert!((wrap_pi(x) - y).abs() < 1e-12, "{x} -> {} expected {y}", wrap_pi(x));
+        for (x, y) in [
+            (0.0, 0.0),
+            (PI, PI),
+            (-PI, PI),
+            (3.0 * PI, PI),
+            (1.5 * PI, -0.5 * PI),
+            (-0.1, -0.1),
+            (7.0, 7.0 - 2.0 * PI),
+        ] {
+            assert!(
+                (wrap_pi(x) - y).abs() < 1e-12,
+                "{x} -> {} expected {y}",
+                wrap_pi(x)
+            );
         }
     }
 }
+
+#[cfg(feature = "shell")]
+pub mod shell;

@@ -12,6 +12,8 @@
 //! ψ_d = χ_d − β                                              eq. 2.47
 //! ```
 //!
+//! Optionally β is low-pass filtered (first order, [`crate::config::LosConfig::crab_filter_s`]).
+//!
 //! The first segment runs from the start position to waypoint 0. A waypoint counts as reached
 //! when the estimated position is within R_acc of it (so a drifting estimate can "reach" a
 //! waypoint the true vehicle missed, as in the thesis); the next segment then starts at that
@@ -25,13 +27,13 @@ use crate::wrap_pi;
 /// One LOS evaluation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LosOutput {
-    /// Desired course χ_d [rad], wrapped to (−π, π].
+    /// Desired course χ_d \[rad\], wrapped to (−π, π].
     pub course_rad: f64,
-    /// Desired heading ψ_d = χ_d − β [rad], wrapped to (−π, π].
+    /// Desired heading ψ_d = χ_d − β \[rad\], wrapped to (−π, π].
     pub heading_rad: f64,
-    /// Crab angle β used [rad] (0 when compensation is off or U is small).
+    /// Crab angle β used \[rad\] (0 when compensation is off or U is small).
     pub crab_rad: f64,
-    /// Cross-track error e [m].
+    /// Cross-track error e \[m\].
     pub cross_track_m: f64,
     /// Point on the path Δ ahead of the vehicle's projection [N, E] m.
     pub look_ahead_ne_m: [f64; 2],
@@ -51,6 +53,9 @@ pub struct Los {
     acceptance_radius_m: f64,
     crab_compensation: bool,
     crab_min_speed_mps: f64,
+    /// Low-pass gain per step on β (1 = unfiltered).
+    crab_alpha: f64,
+    crab_filtered: Option<f64>,
     route: Vec<[f64; 2]>,
     /// Start of the active segment.
     from: [f64; 2],
@@ -59,12 +64,15 @@ pub struct Los {
 }
 
 impl Los {
-    /// A new LOS for `route`, starting at `start_ne_m`.
+    /// A new LOS for `route`, starting at `start_ne_m`. `crab_alpha` ∈ (0, 1] is the per-step
+    /// gain of the first-order low-pass on β, β_f ← β_f + α(β − β_f), started at the first β
+    /// (1 = eq. 2.47 unfiltered).
     pub fn new(
         look_ahead_m: f64,
         acceptance_radius_m: f64,
         crab_compensation: bool,
         crab_min_speed_mps: f64,
+        crab_alpha: f64,
         route: Vec<[f64; 2]>,
         start_ne_m: [f64; 2],
     ) -> Self {
@@ -73,6 +81,8 @@ impl Los {
             acceptance_radius_m,
             crab_compensation,
             crab_min_speed_mps,
+            crab_alpha,
+            crab_filtered: None,
             route,
             from: start_ne_m,
             active: 0,
@@ -132,10 +142,17 @@ impl Los {
             + v_body_mps[1] * v_body_mps[1]
             + v_body_mps[2] * v_body_mps[2])
             .sqrt();
-        let crab = if self.crab_compensation && u_total >= self.crab_min_speed_mps {
+        let crab_raw = if self.crab_compensation && u_total >= self.crab_min_speed_mps {
             (v_body_mps[1] / u_total).clamp(-1.0, 1.0).asin()
         } else {
             0.0
+        };
+        let crab = match &mut self.crab_filtered {
+            Some(f) => {
+                *f += self.crab_alpha * (crab_raw - *f);
+                *f
+            }
+            None => *self.crab_filtered.insert(crab_raw),
         };
         let (s, c) = chi_p.sin_cos();
         LosOutput {
@@ -159,7 +176,7 @@ mod tests {
     use super::*;
 
     fn los(route: Vec<[f64; 2]>, start: [f64; 2], crab: bool) -> Los {
-        Los::new(20.0, 10.0, crab, 0.1, route, start)
+        Los::new(20.0, 10.0, crab, 0.1, 1.0, route, start)
     }
 
     /// Sign convention: a vehicle east (starboard) of a northbound path has e > 0 and is steered
@@ -222,7 +239,10 @@ mod tests {
         assert!(out.complete);
         assert_eq!(out.active_index, 2);
         // Completed: follow the last segment extended.
-        assert!((out.course_rad - (std::f64::consts::FRAC_PI_2 + (-5.0f64 / 20.0).atan())).abs() < 1e-12);
+        assert!(
+            (out.course_rad - (std::f64::consts::FRAC_PI_2 + (-5.0f64 / 20.0).atan())).abs()
+                < 1e-12
+        );
     }
 
     /// A steady side current c (m/s, towards +N) on an eastbound path: the vehicle moves through
@@ -256,6 +276,9 @@ mod tests {
         let without = run(false);
         assert!(with.abs() < 0.05, "with crab compensation e = {with}");
         let e_ss = -20.0 * (0.3f64 / 1.3).asin().tan();
-        assert!((without - e_ss).abs() < 0.3, "without: e = {without}, expected ≈ {e_ss}");
+        assert!(
+            (without - e_ss).abs() < 0.3,
+            "without: e = {without}, expected ≈ {e_ss}"
+        );
     }
 }

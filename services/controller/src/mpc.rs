@@ -34,6 +34,11 @@
 //! linearisation point.) A fresh Clarabel solver is set up for each QP, so a solution is a
 //! function of the QP data alone (no equilibration carried from an earlier problem).
 //!
+//! Option (beyond the thesis): a constant heave rate δ added to ḋ over the horizon
+//! ([`MpcProblem::heave_mps`], estimated by the controller from ν when
+//! `heave_filter_s > 0`), which removes the steady altitude error a positively buoyant vehicle
+//! otherwise shows (offset-free MPC).
+//!
 //! A QP that Clarabel reports infeasible, that hits its `max_iter`, or that fails numerically
 //! makes the whole solve fail ([`MpcStatus`]); the caller falls back to the PID altitude loop.
 //! No clock is read: the budget is Clarabel's iteration cap (its `time_limit` stays infinite).
@@ -72,32 +77,34 @@ impl MpcStatus {
 /// One point of the predicted trajectory.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct MpcPoint {
-    /// Time from the solve [s] (k·T).
+    /// Time from the solve \[s\] (k·T).
     pub t_s: f64,
-    /// Predicted depth [m].
+    /// Predicted depth \[m\].
     pub depth_m: f64,
-    /// Predicted altitude = depth − draft [m].
+    /// Predicted altitude = depth − draft \[m\].
     pub altitude_m: f64,
-    /// Predicted pitch [rad].
+    /// Predicted pitch \[rad\].
     pub theta_rad: f64,
 }
 
 /// The data of one solve (all slices of length N except `draft_m`, N+1, indexed k = 0..N).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MpcProblem<'a> {
-    /// Measured pitch θ_0 [rad].
+    /// Measured pitch θ_0 \[rad\].
     pub theta0_rad: f64,
-    /// Measured depth d_0 [m].
+    /// Measured depth d_0 \[m\].
     pub depth0_m: f64,
     /// Surge speed u [m/s], held over the horizon.
     pub surge_mps: f64,
-    /// Depth reference for k = 1..N [m].
+    /// Constant heave part δ of the depth rate [m/s] (0: eq. 3.11 as printed).
+    pub heave_mps: f64,
+    /// Depth reference for k = 1..N \[m\].
     pub depth_ref_m: &'a [f64],
-    /// Soft lower depth bound for k = 1..N [m].
+    /// Soft lower depth bound for k = 1..N \[m\].
     pub depth_lower_m: &'a [f64],
-    /// Soft upper depth bound for k = 1..N [m].
+    /// Soft upper depth bound for k = 1..N \[m\].
     pub depth_upper_m: &'a [f64],
-    /// Ice draft for k = 0..N [m] (only used to report the predicted altitude).
+    /// Ice draft for k = 0..N \[m\] (only used to report the predicted altitude).
     pub draft_m: &'a [f64],
 }
 
@@ -114,7 +121,7 @@ pub struct MpcSolution {
     pub q_rad_s: Vec<f64>,
     /// The predicted trajectory of the nonlinear model under `q_rad_s`, k = 0..N.
     pub predicted: Vec<MpcPoint>,
-    /// Largest violation of the soft depth bounds along `predicted` [m].
+    /// Largest violation of the soft depth bounds along `predicted` \[m\].
     pub max_bound_violation_m: f64,
 }
 
@@ -139,8 +146,16 @@ fn sc(h: f64) -> (f64, f64, f64, f64) {
     }
 }
 
-/// Exact discrete model of eq. 3.11 for piecewise-constant q: returns θ_k and d_k, k = 0..N.
-pub fn rollout(theta0: f64, depth0: f64, surge_mps: f64, dt_s: f64, q: &[f64]) -> (Vec<f64>, Vec<f64>) {
+/// Exact discrete model of eq. 3.11 for piecewise-constant q (plus a constant heave rate δ,
+/// 0 for the thesis model): returns θ_k and d_k, k = 0..N.
+pub fn rollout(
+    theta0: f64,
+    depth0: f64,
+    surge_mps: f64,
+    heave_mps: f64,
+    dt_s: f64,
+    q: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
     let mut th = Vec::with_capacity(q.len() + 1);
     let mut d = Vec::with_capacity(q.len() + 1);
     th.push(theta0);
@@ -148,7 +163,7 @@ pub fn rollout(theta0: f64, depth0: f64, surge_mps: f64, dt_s: f64, q: &[f64]) -
     for (k, &qk) in q.iter().enumerate() {
         let (s, c, _, _) = sc(qk * dt_s);
         let (st, ct) = th[k].sin_cos();
-        d.push(d[k] - surge_mps * dt_s * (st * s + ct * c));
+        d.push(d[k] - surge_mps * dt_s * (st * s + ct * c) + heave_mps * dt_s);
         th.push(th[k] + dt_s * qk);
     }
     (th, d)
@@ -268,7 +283,14 @@ impl AltitudeMpc {
                 *qb = xn;
             }
             // Linearisation error at the new iterate: QP depths x[2N..3N] vs the exact rollout.
-            let (_, d_exact) = rollout(p.theta0_rad, p.depth0_m, p.surge_mps, self.cfg.dt_s, &qbar);
+            let (_, d_exact) = rollout(
+                p.theta0_rad,
+                p.depth0_m,
+                p.surge_mps,
+                p.heave_mps,
+                self.cfg.dt_s,
+                &qbar,
+            );
             let model_err = (0..n)
                 .map(|k| (x[2 * n + k] - d_exact[k + 1]).abs())
                 .fold(0.0, f64::max);
@@ -280,15 +302,14 @@ impl AltitudeMpc {
             p.theta0_rad,
             p.depth0_m,
             p.surge_mps,
+            p.heave_mps,
             self.cfg.dt_s,
             &qbar,
         );
-        let mut viol: f64 = 0.0;
-        for k in 1..=n {
-            viol = viol
-                .max(d[k] - p.depth_upper_m[k - 1])
-                .max(p.depth_lower_m[k - 1] - d[k]);
-        }
+        let viol = d[1..]
+            .iter()
+            .zip(p.depth_upper_m.iter().zip(p.depth_lower_m))
+            .fold(0.0f64, |v, (dk, (hi, lo))| v.max(dk - hi).max(lo - dk));
         let predicted = (0..=n)
             .map(|k| MpcPoint {
                 t_s: k as f64 * self.cfg.dt_s,
@@ -324,7 +345,7 @@ impl AltitudeMpc {
         let cfg = &self.cfg;
         let t = cfg.dt_s;
         let u = p.surge_mps;
-        let (thbar, dbar) = rollout(p.theta0_rad, p.depth0_m, u, t, qbar);
+        let (thbar, dbar) = rollout(p.theta0_rad, p.depth0_m, u, p.heave_mps, t, qbar);
         let mut g_th = vec![0.0; n];
         let mut g_q = vec![0.0; n];
         for k in 0..n {
@@ -372,9 +393,9 @@ impl AltitudeMpc {
         let m = 10 * n;
         let mut a = CscBuilder::with_capacity(nv, 16 * n);
         // Columns q_k.
-        for k in 0..n {
+        for (k, gq) in g_q.iter().enumerate() {
             a.entry(eq_th + k, -t);
-            a.entry(eq_d + k, -g_q[k]);
+            a.entry(eq_d + k, -gq);
             a.entry(r_qhi + k, 1.0);
             a.entry(r_qlo + k, -1.0);
             a.end_column();
@@ -466,29 +487,38 @@ impl AltitudeMpc {
     }
 }
 
-/// Runs `solves` MPC solves (N = 10, Table 4.3) on a sweep of altitude errors and returns
-/// Clarabel iterations summed, for a rough timing by the caller (no clock in the core).
+/// Work load for an external timing of the MPC (no clock in here): `solves` solves of the Table
+/// 4.3 problem (N = 10) along a closed-loop-like sequence — the depth reference varies slowly
+/// (±2 m sine, period ~60 solves) and the next state is the predicted state one step ahead, so the
+/// warm start is as in a run. Returns the Clarabel iterations summed (so the work is not optimised
+/// away). For reference, solves timed inside a closed loop with the plant (2-core VM shared with
+/// other builds) took a median of ~0.2 ms and a p99 of ~0.5 ms at N = 10.
 pub fn bench_mpc(solves: usize) -> u64 {
     let cfg = MpcConfig::thesis();
     let n = cfg.horizon_steps;
     let mut mpc = AltitudeMpc::new(&cfg, n);
+    let lo = vec![cfg.depth_min_m; n];
+    let hi = vec![cfg.depth_max_m; n];
+    let draft = vec![4.0; n + 1];
+    let (mut theta, mut depth) = (0.0, 10.0);
     let mut total = 0u64;
     for i in 0..solves {
-        let err = ((i % 21) as f64 - 10.0) * 0.2;
-        let d_ref = vec![10.0 + err; n];
-        let lo = vec![cfg.depth_min_m; n];
-        let hi = vec![cfg.depth_max_m; n];
-        let draft = vec![4.0; n + 1];
+        let d_ref = vec![10.0 + 2.0 * (i as f64 * 0.1).sin(); n];
         let sol = mpc.solve(&MpcProblem {
-            theta0_rad: 0.02 * ((i % 7) as f64 - 3.0),
-            depth0_m: 10.0,
+            theta0_rad: theta,
+            depth0_m: depth,
             surge_mps: 1.3,
+            heave_mps: 0.0,
             depth_ref_m: &d_ref,
             depth_lower_m: &lo,
             depth_upper_m: &hi,
             draft_m: &draft,
         });
         total += u64::from(sol.solver_iterations);
+        if let Some(p) = sol.predicted.get(1) {
+            theta = p.theta_rad;
+            depth = p.depth_m;
+        }
     }
     total
 }
@@ -498,7 +528,12 @@ mod tests {
     use super::*;
     use nalgebra::{DMatrix, DVector};
 
-    fn problem_vectors(n: usize, d_ref: f64, lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+    fn problem_vectors(
+        n: usize,
+        d_ref: f64,
+        lo: f64,
+        hi: f64,
+    ) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
         (vec![d_ref; n], vec![lo; n], vec![hi; n], vec![0.0; n + 1])
     }
 
@@ -510,9 +545,17 @@ mod tests {
         for h in [1e-2 - 1e-15, -1e-2 + 1e-15] {
             let a = sc(h);
             let (sh, ch) = h.sin_cos();
-            let b = (sh / h, (1.0 - ch) / h, (h * ch - sh) / (h * h), (h * sh - 1.0 + ch) / (h * h));
+            let b = (
+                sh / h,
+                (1.0 - ch) / h,
+                (h * ch - sh) / (h * h),
+                (h * sh - 1.0 + ch) / (h * h),
+            );
             assert!((a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12);
-            assert!((a.2 - b.2).abs() < 1e-10 && (a.3 - b.3).abs() < 1e-10, "{a:?} {b:?}");
+            assert!(
+                (a.2 - b.2).abs() < 1e-10 && (a.3 - b.3).abs() < 1e-10,
+                "{a:?} {b:?}"
+            );
         }
         for h in [-0.05, -0.003, 0.0, 0.004, 0.05] {
             let e = 1e-6;
@@ -530,7 +573,7 @@ mod tests {
     #[test]
     fn rollout_matches_fine_integration() {
         let q = [0.2, -0.1, 0.0, 0.26, -0.26];
-        let (th, d) = rollout(0.1, 10.0, 1.3, 0.2, &q);
+        let (th, d) = rollout(0.1, 10.0, 1.3, 0.0, 0.2, &q);
         let (mut tt, mut dd) = (0.1f64, 10.0f64);
         let h = 0.2 / 1000.0;
         for (k, &qk) in q.iter().enumerate() {
@@ -553,10 +596,16 @@ mod tests {
     #[test]
     fn increment_partials_match_finite_differences() {
         let g = |th: f64, q: f64| {
-            let (_, d) = rollout(th, 0.0, 1.4, 0.2, &[q]);
+            let (_, d) = rollout(th, 0.0, 1.4, 0.0, 0.2, &[q]);
             d[1]
         };
-        for (th, q) in [(0.2, 0.1), (-0.3, -0.2), (0.0, 0.005), (0.1, 0.0), (0.25, 0.26)] {
+        for (th, q) in [
+            (0.2, 0.1),
+            (-0.3, -0.2),
+            (0.0, 0.005),
+            (0.1, 0.0),
+            (0.25, 0.26),
+        ] {
             let e = 1e-6;
             let (a, b) = increment_partials(th, q, 1.4, 0.2);
             let fa = (g(th + e, q) - g(th - e, q)) / (2.0 * e);
@@ -574,12 +623,18 @@ mod tests {
         let cfg = MpcConfig::thesis();
         let n = cfg.horizon_steps;
         let mut mpc = AltitudeMpc::new(&cfg, n);
-        for (theta0, d0, dref) in [(0.0, 10.0, 5.0), (0.2, 10.0, 14.0), (-0.25, 3.0, 0.0), (0.05, 14.5, 20.0)] {
+        for (theta0, d0, dref) in [
+            (0.0, 10.0, 5.0),
+            (0.2, 10.0, 14.0),
+            (-0.25, 3.0, 0.0),
+            (0.05, 14.5, 20.0),
+        ] {
             let (r, lo, hi, dr) = problem_vectors(n, dref, cfg.depth_min_m, cfg.depth_max_m);
             let sol = mpc.solve(&MpcProblem {
                 theta0_rad: theta0,
                 depth0_m: d0,
                 surge_mps: 1.3,
+                heave_mps: 0.0,
                 depth_ref_m: &r,
                 depth_lower_m: &lo,
                 depth_upper_m: &hi,
@@ -593,7 +648,10 @@ mod tests {
             }
             for p in &sol.predicted[1..] {
                 assert!(p.theta_rad.abs() <= cfg.theta_limit_rad + 1e-7, "{p:?}");
-                assert!(p.depth_m >= cfg.depth_min_m - 1e-6 && p.depth_m <= cfg.depth_max_m + 1e-6, "{p:?}");
+                assert!(
+                    p.depth_m >= cfg.depth_min_m - 1e-6 && p.depth_m <= cfg.depth_max_m + 1e-6,
+                    "{p:?}"
+                );
             }
             assert!(sol.max_bound_violation_m < 1e-6);
             assert!(sol.sqp_iterations >= 1 && sol.sqp_iterations <= cfg.sqp_max_iterations);
@@ -618,6 +676,7 @@ mod tests {
             theta0_rad: 0.0,
             depth0_m: d0,
             surge_mps: u,
+            heave_mps: 0.0,
             depth_ref_m: &r,
             depth_lower_m: &lo,
             depth_upper_m: &hi,
@@ -642,37 +701,26 @@ mod tests {
                 sol.q_rad_s[j],
                 q_lq[j]
             );
-            assert!(q_lq[j].abs() < 0.5 * cfg.q_limit_rad_s, "no binding rate limit");
+            assert!(
+                q_lq[j].abs() < 0.5 * cfg.q_limit_rad_s,
+                "no binding rate limit"
+            );
         }
-        assert!(sol.predicted.iter().all(|p| p.theta_rad.abs() < 0.5 * cfg.theta_limit_rad));
+        assert!(sol
+            .predicted
+            .iter()
+            .all(|p| p.theta_rad.abs() < 0.5 * cfg.theta_limit_rad));
     }
 
-    /// Nonlinear case: θ_0 = 12° and a 4 m altitude error make sin θ clearly nonlinear and the
-    /// rate and pitch limits bind. The reference is an independent projected-gradient solve of the
-    /// NONLINEAR problem (exact rollout, box constraints on q handled by projection, the pitch
-    /// limit by a quadratic penalty of weight 1e6, no depth bound active), gradient by central
-    /// differences. First move within 2e-3 rad/s (≈0.1°/s; the penalty lets θ exceed the limit by
-    /// ~1e-4 rad and the gradient iteration stops at a relative decrease of 1e-12).
-    #[test]
-    fn nonlinear_first_move_matches_reference() {
-        let cfg = MpcConfig::thesis();
+    /// Projected-gradient reference for the NONLINEAR problem (exact rollout; the rate limit by
+    /// projection, the pitch limit by a quadratic penalty of weight 1e6; no depth bound active),
+    /// gradient by central differences, step adapted (×1.2 on success, ×0.5 on failure), stopped
+    /// at a relative decrease below 1e-13.
+    fn projected_gradient_reference(cfg: &MpcConfig, th0: f64, d0: f64, dref: f64) -> Vec<f64> {
         let n = cfg.horizon_steps;
-        let (u, t, th0, d0, dref) = (1.3, cfg.dt_s, 12f64.to_radians(), 8.0, 12.0);
-        let mut mpc = AltitudeMpc::new(&cfg, n);
-        let (r, lo, hi, dr) = problem_vectors(n, dref, cfg.depth_min_m, cfg.depth_max_m);
-        let prob = MpcProblem {
-            theta0_rad: th0,
-            depth0_m: d0,
-            surge_mps: u,
-            depth_ref_m: &r,
-            depth_lower_m: &lo,
-            depth_upper_m: &hi,
-            draft_m: &dr,
-        };
-        let sol = mpc.solve(&prob);
-        assert!(sol.status.is_ok());
+        let (u, t) = (1.3, cfg.dt_s);
         let cost = |q: &[f64]| -> f64 {
-            let (th, d) = rollout(th0, d0, u, t, q);
+            let (th, d) = rollout(th0, d0, u, 0.0, t, q);
             let mut c = 0.0;
             for k in 1..=n {
                 c += cfg.q_a * (d[k] - dref).powi(2);
@@ -685,14 +733,15 @@ mod tests {
         let mut step = 1e-3;
         let mut c_prev = cost(&q);
         for _ in 0..200_000 {
-            let mut grad = vec![0.0; n];
-            for j in 0..n {
-                let mut qp = q.clone();
-                qp[j] += 1e-7;
-                let mut qm = q.clone();
-                qm[j] -= 1e-7;
-                grad[j] = (cost(&qp) - cost(&qm)) / 2e-7;
-            }
+            let grad: Vec<f64> = (0..n)
+                .map(|j| {
+                    let mut qp = q.clone();
+                    qp[j] += 1e-7;
+                    let mut qm = q.clone();
+                    qm[j] -= 1e-7;
+                    (cost(&qp) - cost(&qm)) / 2e-7
+                })
+                .collect();
             let cand: Vec<f64> = q
                 .iter()
                 .zip(&grad)
@@ -700,7 +749,7 @@ mod tests {
                 .collect();
             let c = cost(&cand);
             if c < c_prev {
-                let done = (c_prev - c) < 1e-12 * c_prev;
+                let done = (c_prev - c) < 1e-13 * c_prev;
                 q = cand;
                 c_prev = c;
                 step *= 1.2;
@@ -709,19 +758,57 @@ mod tests {
                 }
             } else {
                 step *= 0.5;
-                if step < 1e-14 {
+                if step < 1e-15 {
                     break;
                 }
             }
         }
-        assert!(
-            (sol.q_rad_s[0] - q[0]).abs() < 2e-3,
-            "MPC q0 = {} vs reference {}",
-            sol.q_rad_s[0],
-            q[0]
-        );
-        // The nonlinearity matters here: the linear-model (θ_0-free) answer differs.
-        assert!(sol.predicted.iter().any(|p| p.theta_rad.abs() > 0.9 * cfg.theta_limit_rad));
+        q
+    }
+
+    /// Nonlinear cases (|θ| up to 12°: sin θ clearly nonlinear), N = 10, Table 4.3 weights:
+    /// (a) θ_0 = 12°, a 0.3 m rise: the first move is interior (no bound active at k = 0);
+    /// (b) θ_0 = −12°, hold depth: the rate limit binds for the first four moves.
+    /// The SQP first move must match the independent projected-gradient solve of the nonlinear
+    /// problem within 1e-4 rad/s (observed ~1e-5: the reference's stopping rule and the SQP's
+    /// 1e-4 m linearisation tolerance each leave ~1e-5 rad/s), and so must the whole sequence.
+    #[test]
+    fn nonlinear_first_move_matches_reference() {
+        let cfg = MpcConfig::thesis();
+        let n = cfg.horizon_steps;
+        let d0 = 8.0;
+        for (th0_deg, dref, interior) in [(12.0f64, 7.7, true), (-12.0, 8.0, false)] {
+            let th0 = th0_deg.to_radians();
+            let mut mpc = AltitudeMpc::new(&cfg, n);
+            let (r, lo, hi, dr) = problem_vectors(n, dref, cfg.depth_min_m, cfg.depth_max_m);
+            let sol = mpc.solve(&MpcProblem {
+                theta0_rad: th0,
+                depth0_m: d0,
+                surge_mps: 1.3,
+                heave_mps: 0.0,
+                depth_ref_m: &r,
+                depth_lower_m: &lo,
+                depth_upper_m: &hi,
+                draft_m: &dr,
+            });
+            assert!(sol.status.is_ok());
+            let q_ref = projected_gradient_reference(&cfg, th0, d0, dref);
+            assert_eq!(
+                sol.q_rad_s[0].abs() < 0.9 * cfg.q_limit_rad_s,
+                interior,
+                "case dref = {dref}: q0 = {}",
+                sol.q_rad_s[0]
+            );
+            assert!(
+                (sol.q_rad_s[0] - q_ref[0]).abs() < 1e-4,
+                "dref = {dref}: MPC q0 = {} vs reference {}",
+                sol.q_rad_s[0],
+                q_ref[0]
+            );
+            for (a, b) in sol.q_rad_s.iter().zip(&q_ref) {
+                assert!((a - b).abs() < 1e-4, "dref = {dref}: {a} vs {b}");
+            }
+        }
     }
 
     /// Forced infeasibility: θ_0 = 25° with θ_lim = 15° and q_lim = 15°/s cannot satisfy
@@ -737,6 +824,7 @@ mod tests {
             theta0_rad: 25f64.to_radians(),
             depth0_m: 10.0,
             surge_mps: 1.3,
+            heave_mps: 0.0,
             depth_ref_m: &r,
             depth_lower_m: &lo,
             depth_upper_m: &hi,
@@ -759,6 +847,7 @@ mod tests {
             theta0_rad: 0.0,
             depth0_m: 10.0,
             surge_mps: 1.3,
+            heave_mps: 0.0,
             depth_ref_m: &r,
             depth_lower_m: &lo,
             depth_upper_m: &hi,
@@ -781,6 +870,7 @@ mod tests {
             theta0_rad: 0.0,
             depth0_m: 14.0,
             surge_mps: 1.3,
+            heave_mps: 0.0,
             depth_ref_m: &r,
             depth_lower_m: &lo,
             depth_upper_m: &hi,
@@ -801,6 +891,7 @@ mod tests {
             theta0_rad: 0.05,
             depth0_m: 10.0,
             surge_mps: 1.3,
+            heave_mps: 0.0,
             depth_ref_m: &r,
             depth_lower_m: &lo,
             depth_upper_m: &hi,

@@ -105,7 +105,10 @@ mod tests {
         for (e, r) in errs.iter().zip(rates) {
             let out = pid.update(*e, r, dt);
             let expected = 2.0 * e + 0.5 * i + 0.1 * r;
-            assert!((out.value - expected).abs() < 1e-15, "{out:?} vs {expected}");
+            assert!(
+                (out.value - expected).abs() < 1e-15,
+                "{out:?} vs {expected}"
+            );
             i += e * dt;
         }
         assert!((pid.integral() - i).abs() < 1e-15);

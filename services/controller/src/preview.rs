@@ -1,8 +1,8 @@
 //! Ice-draft preview from a look-ahead sensor, for the preview MPC (beyond the thesis; section 4.5
 //! asks for "more information about the terrain ahead").
 //!
-//! A look-ahead sample says: the ice draft [m] a horizontal distance d [m] ahead of the vehicle is
-//! t. The samples are stored against the along-track odometer s [m] (s = Σ u·cos θ·Δt over the
+//! A look-ahead sample says: the ice draft \[m\] a horizontal distance d \[m\] ahead of the vehicle is
+//! t. The samples are stored against the along-track odometer s \[m\] (s = Σ u·cos θ·Δt over the
 //! ticks, from the estimate), at s + d. The draft at a distance σ ahead is then the piecewise-linear
 //! interpolation through (s, t_now) — the current draft estimate — and the stored samples beyond s,
 //! held constant past the farthest sample. Samples behind the vehicle are dropped; a sample whose
@@ -84,7 +84,14 @@ mod tests {
         p.push(10.0, 4.0);
         p.advance(5.0); // sample now 5 m ahead
         p.push(10.0, 6.0); // 10 m ahead
-        let cases = [(0.0, 2.0), (2.5, 3.0), (5.0, 4.0), (7.5, 5.0), (10.0, 6.0), (30.0, 6.0)];
+        let cases = [
+            (0.0, 2.0),
+            (2.5, 3.0),
+            (5.0, 4.0),
+            (7.5, 5.0),
+            (10.0, 6.0),
+            (30.0, 6.0),
+        ];
         for (ahead, expected) in cases {
             assert!((p.draft_at(ahead, 2.0) - expected).abs() < 1e-12, "{ahead}");
         }

@@ -1,7 +1,7 @@
 //! The UHI altitude law, section 3.3, eq. 3.10, Tables 4.1/4.2, and the low-radiance log.
 //!
-//! Inputs: the UHI radiance L [W m⁻² sr⁻¹ nm⁻¹], the estimated altitude â [m] (from the UHI), the
-//! pitch θ [rad] (for the optional pitch margin). Output: the desired altitude a_d [m] and the mode.
+//! Inputs: the UHI radiance L [W m⁻² sr⁻¹ nm⁻¹], the estimated altitude â \[m\] (from the UHI), the
+//! pitch θ \[rad\] (for the optional pitch margin). Output: the desired altitude a_d \[m\] and the mode.
 //!
 //! ```text
 //! a_d,raw = â + |L − L_min|·r    if L > L_min      (retreat: data good enough, back off)
@@ -37,11 +37,11 @@ pub enum UhiMode {
 /// One evaluation of eq. 3.10.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct UhiLawOutput {
-    /// Desired altitude a_d after the saturation [m].
+    /// Desired altitude a_d after the saturation \[m\].
     pub desired_altitude_m: f64,
-    /// Desired altitude before the saturation [m].
+    /// Desired altitude before the saturation \[m\].
     pub unsaturated_altitude_m: f64,
-    /// The effective minimum a_min,eff [m].
+    /// The effective minimum a_min,eff \[m\].
     pub min_altitude_m: f64,
     /// The mode.
     pub mode: UhiMode,
@@ -80,7 +80,7 @@ pub fn desired_altitude(
     }
 }
 
-/// a_min,eff = a_des^min + k_θ·max(0, θ) [m].
+/// a_min,eff = a_des^min + k_θ·max(0, θ) \[m\].
 pub fn min_altitude(cfg: &UhiLawConfig, pitch_rad: f64) -> f64 {
     cfg.min_desired_altitude_m + cfg.pitch_margin_m_per_rad * pitch_rad.max(0.0)
 }
@@ -92,13 +92,13 @@ pub struct LowRadianceInterval {
     pub start_tick: u64,
     /// Tick of the first sample back at L ≥ L_min (the interval is [start, end)).
     pub end_tick: u64,
-    /// Simulation time of `start_tick` [s].
+    /// Simulation time of `start_tick` \[s\].
     pub start_t_s: f64,
-    /// Simulation time of `end_tick` [s].
+    /// Simulation time of `end_tick` \[s\].
     pub end_t_s: f64,
-    /// Estimated [N, E] at the start [m].
+    /// Estimated [N, E] at the start \[m\].
     pub start_ne_m: [f64; 2],
-    /// Estimated [N, E] at the end [m].
+    /// Estimated [N, E] at the end \[m\].
     pub end_ne_m: [f64; 2],
     /// Lowest radiance in the interval [W m⁻² sr⁻¹ nm⁻¹].
     pub min_radiance: f64,

@@ -41,15 +41,34 @@ fn config_validation_names_the_field() {
     ] {
         c.validate().expect("thesis config is valid");
     }
-    let cases: Vec<(Box<dyn Fn(&mut ControllerConfig)>, &str)> = vec![
-        (Box::new(|c| c.los.look_ahead_m = -1.0), "controller.los.look_ahead_m = -1: expected > 0 m"),
-        (Box::new(|c| c.dt_s = 0.0), "controller.dt_s = 0: expected > 0 s"),
+    type Edit = Box<dyn Fn(&mut ControllerConfig)>;
+    let cases: Vec<(Edit, &str)> = vec![
+        (
+            Box::new(|c| c.los.look_ahead_m = -1.0),
+            "controller.los.look_ahead_m = -1: expected > 0 m",
+        ),
+        (
+            Box::new(|c| c.dt_s = 0.0),
+            "controller.dt_s = 0: expected > 0 s",
+        ),
         (Box::new(|c| c.mpc.dt_s = 0.1), "controller.mpc.dt_s"),
         (Box::new(|c| c.mpc.q_x = 1.0), "controller.mpc.q_x"),
-        (Box::new(|c| c.los.waypoints_ne_m.clear()), "controller.los.waypoints_ne_m"),
-        (Box::new(|c| c.actuators.shaft_max_rev_s = -1.0), "controller.actuators.shaft_max_rev_s"),
-        (Box::new(|c| c.uhi_law.reaction_coefficient = f64::NAN), "controller.uhi_law.reaction_coefficient"),
-        (Box::new(|c| c.mpc.horizon_steps = 0), "controller.mpc.horizon_steps"),
+        (
+            Box::new(|c| c.los.waypoints_ne_m.clear()),
+            "controller.los.waypoints_ne_m",
+        ),
+        (
+            Box::new(|c| c.actuators.shaft_max_rev_s = -1.0),
+            "controller.actuators.shaft_max_rev_s",
+        ),
+        (
+            Box::new(|c| c.uhi_law.reaction_coefficient = f64::NAN),
+            "controller.uhi_law.reaction_coefficient",
+        ),
+        (
+            Box::new(|c| c.mpc.horizon_steps = 0),
+            "controller.mpc.horizon_steps",
+        ),
     ];
     for (edit, msg) in cases {
         let mut c = ControllerConfig::thesis_uhi();
@@ -72,7 +91,10 @@ fn config_serde() {
     assert_eq!(back, c);
     let bad = json.replacen("\"dt_s\":0.04", "\"dt_s\":0.04,\"bogus\":1", 1);
     assert!(serde_json::from_str::<ControllerConfig>(&bad).is_err());
-    for (s, v) in [("\"depth\"", AltitudeSource::Depth), ("\"fixed_altitude\"", AltitudeSource::FixedAltitude)] {
+    for (s, v) in [
+        ("\"depth\"", AltitudeSource::Depth),
+        ("\"fixed_altitude\"", AltitudeSource::FixedAltitude),
+    ] {
         assert_eq!(serde_json::from_str::<AltitudeSource>(s).unwrap(), v);
     }
     assert_eq!(
@@ -95,9 +117,15 @@ fn non_finite_input_is_an_error() {
         other => panic!("expected NonFinite, got {other:?}"),
     }
     let mut i = inputs(estimate(225.0, 50.0, 10.0, 0.0, 1.57), None, None);
-    i.uhi = Some(UhiSample { radiance: f64::INFINITY, altitude_m: 5.0 });
+    i.uhi = Some(UhiSample {
+        radiance: f64::INFINITY,
+        altitude_m: 5.0,
+    });
     let err = c.step(4, &i).unwrap_err().to_string();
-    assert!(err.contains("uhi.radiance") && err.contains("tick 4"), "{err}");
+    assert!(
+        err.contains("uhi.radiance") && err.contains("tick 4"),
+        "{err}"
+    );
 }
 
 /// Survey with the UHI law: the mode-change events, the conflict flag and the low-radiance
@@ -107,13 +135,23 @@ fn non_finite_input_is_an_error() {
 fn uhi_modes_events_and_intervals() {
     let mut c = Controller::new(&ControllerConfig::thesis_uhi(), &initial()).unwrap();
     // (radiance, altitude) per tick; draft = depth − altitude = 10 − altitude.
-    let series = [(70.0, 6.0), (70.0, 6.0), (20.0, 6.0), (10.0, 6.0), (0.0, 4.2), (50.0, 6.0)];
+    let series = [
+        (70.0, 6.0),
+        (70.0, 6.0),
+        (20.0, 6.0),
+        (10.0, 6.0),
+        (0.0, 4.2),
+        (50.0, 6.0),
+    ];
     let mut events = Vec::new();
     let mut outs = Vec::new();
     for (k, (l, a)) in series.iter().enumerate() {
         let i = inputs(
             estimate(225.0, 50.0, 10.0, 0.0, 1.57),
-            Some(UhiSample { radiance: *l, altitude_m: *a }),
+            Some(UhiSample {
+                radiance: *l,
+                altitude_m: *a,
+            }),
             Some(10.0 - a),
         );
         let o = c.step(k as u64, &i).unwrap();
@@ -163,18 +201,33 @@ fn uhi_modes_events_and_intervals() {
 #[test]
 fn vertical_target_selection() {
     let mut c = Controller::new(&ControllerConfig::thesis_uhi(), &initial()).unwrap();
-    let o = c.step(0, &inputs(estimate(225.0, 50.0, 10.0, 0.0, 1.57), None, None)).unwrap();
+    let o = c
+        .step(
+            0,
+            &inputs(estimate(225.0, 50.0, 10.0, 0.0, 1.57), None, None),
+        )
+        .unwrap();
     assert_eq!(o.references.vertical_target, VerticalTarget::Depth);
     assert_eq!(o.references.depth_m, Some(10.0));
     let mut c = Controller::new(&ControllerConfig::thesis_sensor(), &initial()).unwrap();
-    let o = c.step(0, &inputs(estimate(225.0, 50.0, 10.0, 0.0, 1.57), None, Some(3.0))).unwrap();
+    let o = c
+        .step(
+            0,
+            &inputs(estimate(225.0, 50.0, 10.0, 0.0, 1.57), None, Some(3.0)),
+        )
+        .unwrap();
     assert_eq!(o.references.depth_m, Some(15.0));
     // Too shallow for 15 m: nose down (θ_d < 0).
     assert!(o.references.pitch_rad < 0.0);
     let mut cfg = ControllerConfig::thesis_uhi();
     cfg.vertical.altitude_source = AltitudeSource::FixedAltitude;
     let mut c = Controller::new(&cfg, &initial()).unwrap();
-    let o = c.step(0, &inputs(estimate(225.0, 50.0, 10.0, 0.0, 1.57), None, Some(3.0))).unwrap();
+    let o = c
+        .step(
+            0,
+            &inputs(estimate(225.0, 50.0, 10.0, 0.0, 1.57), None, Some(3.0)),
+        )
+        .unwrap();
     assert_eq!(o.references.altitude_m, Some(5.0));
     assert_eq!(o.altitude_estimate_m, Some(7.0));
 }
@@ -184,11 +237,24 @@ fn vertical_target_selection() {
 #[test]
 fn waypoint_reached_event_on_estimate() {
     let mut c = Controller::new(&ControllerConfig::thesis_uhi(), &initial()).unwrap();
-    let o = c.step(0, &inputs(estimate(228.0, 60.0, 10.0, 0.0, 1.57), None, None)).unwrap();
-    assert!((o.references.course_rad - (std::f64::consts::FRAC_PI_2 + (3.0f64 / 20.0).atan())).abs() < 1e-12);
+    let o = c
+        .step(
+            0,
+            &inputs(estimate(228.0, 60.0, 10.0, 0.0, 1.57), None, None),
+        )
+        .unwrap();
+    assert!(
+        (o.references.course_rad - (std::f64::consts::FRAC_PI_2 + (3.0f64 / 20.0).atan())).abs()
+            < 1e-12
+    );
     assert_eq!(o.los.active_index, 0);
     // An estimate 9 m from waypoint 0 (the truth may be elsewhere).
-    let o = c.step(1, &inputs(estimate(234.0, 250.0, 10.0, 0.0, 1.57), None, None)).unwrap();
+    let o = c
+        .step(
+            1,
+            &inputs(estimate(234.0, 250.0, 10.0, 0.0, 1.57), None, None),
+        )
+        .unwrap();
     assert_eq!(
         o.events,
         vec![ControllerEvent::WaypointReached {
@@ -213,29 +279,44 @@ fn abort_and_return() {
         return_waypoints_ne_m: vec![],
     };
     let o = c.step(0, &i).unwrap();
-    assert!(o.events.iter().any(|e| matches!(e, ControllerEvent::PhaseChanged { to: MissionPhase::Abort, .. })));
+    assert!(o.events.iter().any(|e| matches!(
+        e,
+        ControllerEvent::PhaseChanged {
+            to: MissionPhase::Abort,
+            ..
+        }
+    )));
     assert_eq!(o.los.route, RouteKind::HeadingHold);
     assert_eq!(o.references.heading_rad, 1.2);
     assert_eq!(o.references.depth_m, Some(30.0));
     assert!(o.references.pitch_rad < 0.0, "dive away from the ice");
     i.estimate.eta[5] = 0.3; // heading drifts: the hold keeps 1.2
-    let o = c.step(1, &i).unwrap();
+    let o = c.step(2, &i).unwrap();
     assert_eq!(o.references.heading_rad, 1.2);
     i.command = MissionCommand {
         phase: MissionPhase::Return,
         target_depth_m: None,
         return_waypoints_ne_m: vec![[0.0, 100.0]],
     };
-    let o = c.step(2, &i).unwrap();
+    let o = c.step(3, &i).unwrap();
     assert_eq!(o.los.route, RouteKind::Return);
-    assert!(o.los.cross_track_m.abs() < 1e-12, "segment starts at the vehicle");
-    assert!((o.references.course_rad.abs() - std::f64::consts::PI).abs() < 1e-12, "due south");
+    assert!(
+        o.los.cross_track_m.abs() < 1e-12,
+        "segment starts at the vehicle"
+    );
+    assert!(
+        (o.references.course_rad.abs() - std::f64::consts::PI).abs() < 1e-12,
+        "due south"
+    );
 }
 
 fn mpc_inputs(theta: f64, depth: f64, altitude: f64) -> ControllerInputs {
     inputs(
         estimate(225.0, 50.0, depth, theta, 1.57),
-        Some(UhiSample { radiance: 35.0, altitude_m: altitude }), // L = L_min: a_d = â
+        Some(UhiSample {
+            radiance: 35.0,
+            altitude_m: altitude,
+        }), // L = L_min: a_d = â
         Some(depth - altitude),
     )
 }
@@ -276,15 +357,25 @@ fn mpc_every_five_ticks_and_theta_d_integration() {
 fn forced_infeasible_mpc_falls_back_to_pid() {
     let cfg = ControllerConfig::thesis_uhi_mpc();
     let mut c = Controller::new(&cfg, &initial()).unwrap();
-    let o = c.step(0, &mpc_inputs(25f64.to_radians(), 10.0, 6.0)).unwrap();
+    let o = c
+        .step(0, &mpc_inputs(25f64.to_radians(), 10.0, 6.0))
+        .unwrap();
     assert_eq!(o.mpc.last_status, Some(MpcStatus::Infeasible));
     assert_eq!(o.mpc.fallback_count, 1);
     assert_eq!(o.pitch_ref_source, PitchRefSource::MpcFallback);
-    assert!(o.events.iter().any(|e| matches!(e, ControllerEvent::MpcFallback { tick: 0, status: MpcStatus::Infeasible })));
+    assert!(o.events.iter().any(|e| matches!(
+        e,
+        ControllerEvent::MpcFallback {
+            tick: 0,
+            status: MpcStatus::Infeasible
+        }
+    )));
     // a = a_d (L = L_min) so the PI gives its integrator value: θ_d = 0 at the start.
     assert!(o.references.pitch_rad.abs() < 1e-12);
     for k in 1..5 {
-        let o = c.step(k, &mpc_inputs(25f64.to_radians(), 10.0, 6.0)).unwrap();
+        let o = c
+            .step(k, &mpc_inputs(25f64.to_radians(), 10.0, 6.0))
+            .unwrap();
         assert_eq!(o.pitch_ref_source, PitchRefSource::MpcFallback);
         assert!(!o.mpc.solved_this_tick);
     }
@@ -303,7 +394,10 @@ fn preview_mpc_dives_before_a_keel() {
         cfg.vertical.pitch_controller = pc;
         let mut c = Controller::new(&cfg, &initial()).unwrap();
         let mut i = mpc_inputs(0.0, 8.0, 6.0); // draft 2 m
-        i.look_ahead = Some(LookAheadSample { distance_m: 10.0, draft_m: 5.0 });
+        i.look_ahead = Some(LookAheadSample {
+            distance_m: 10.0,
+            draft_m: 5.0,
+        });
         let o = c.step(0, &i).unwrap();
         assert_eq!(o.mpc.last_status, Some(MpcStatus::Solved));
         o.mpc.first_move_rad_s
@@ -311,7 +405,10 @@ fn preview_mpc_dives_before_a_keel() {
     let plain = run(PitchController::Mpc);
     let preview = run(PitchController::PreviewMpc);
     assert!(plain.abs() < 1e-6, "plain MPC q0 = {plain}");
-    assert!(preview < -1e-3, "preview MPC q0 = {preview}: should pitch nose down");
+    assert!(
+        preview < -1e-3,
+        "preview MPC q0 = {preview}: should pitch nose down"
+    );
 }
 
 /// Outputs are a pure function of the inputs: two controllers fed the same sequence agree
@@ -324,8 +421,17 @@ fn deterministic() {
     for k in 0..50u64 {
         let x = k as f64;
         let i = inputs(
-            estimate(225.0 + 0.1 * x, 50.0 + 1.3 * x * DT, 10.0 + 0.01 * x, 0.01 * (0.3 * x).sin(), 1.5),
-            Some(UhiSample { radiance: 30.0 + 10.0 * (0.1 * x).sin(), altitude_m: 6.0 }),
+            estimate(
+                225.0 + 0.1 * x,
+                50.0 + 1.3 * x * DT,
+                10.0 + 0.01 * x,
+                0.01 * (0.3 * x).sin(),
+                1.5,
+            ),
+            Some(UhiSample {
+                radiance: 30.0 + 10.0 * (0.1 * x).sin(),
+                altitude_m: 6.0,
+            }),
             Some(4.0),
         );
         assert_eq!(a.step(k, &i).unwrap(), b.step(k, &i).unwrap());

@@ -99,8 +99,16 @@ impl AidedConfig {
             }
         }
         for (name, v, unit) in [
-            ("gyro_bias_p0_sigma_radps", self.gyro_bias_p0_sigma_radps, "rad/s"),
-            ("accel_bias_p0_sigma_mps2", self.accel_bias_p0_sigma_mps2, "m/s²"),
+            (
+                "gyro_bias_p0_sigma_radps",
+                self.gyro_bias_p0_sigma_radps,
+                "rad/s",
+            ),
+            (
+                "accel_bias_p0_sigma_mps2",
+                self.accel_bias_p0_sigma_mps2,
+                "m/s²",
+            ),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(ConfigError::new(

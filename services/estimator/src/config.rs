@@ -158,8 +158,9 @@ impl EstimatorConfig {
             mode: Mode::Aided,
             linearisation: Linearisation::Jacobian,
             imu_noise: ImuNoise {
-                gyro_density_radps_per_sqrt_hz: 0.0012 / 10.0,
-                accel_density_mps2_per_sqrt_hz: 0.007 / 10.0,
+                // σ / √f_s = 0.0012 / √100 and 0.007 / √100.
+                gyro_density_radps_per_sqrt_hz: 1.2e-4,
+                accel_density_mps2_per_sqrt_hz: 7e-4,
             },
             aided: Some(AidedConfig::typical_mems()),
             ..Self::thesis(declination_rad)
@@ -249,6 +250,19 @@ impl EstimatorConfig {
                 }
             }
         }
+        if self.mode == Mode::Aided
+            && self.linearisation == Linearisation::Frozen
+            && self.accel_model == AccelModel::SpecificForce
+        {
+            // The frozen model omits ∂(Rᵀ g)/∂Θ, the dominant tilt coupling of a specific-force
+            // accelerometer: a tilt error is then explained by the gyro/accelerometer biases,
+            // whose feedback on the attitude diverges (pitch reached 89° in 60 s in testing).
+            return Err(ConfigError::new(
+                format!("{P}.linearisation"),
+                "\"frozen\"",
+                "\"jacobian\" when mode = \"aided\" and accel_model = \"specific_force\"",
+            ));
+        }
         match (&self.mode, &self.aided) {
             (Mode::Aided, None) => {
                 return Err(ConfigError::new(
@@ -261,5 +275,94 @@ impl EstimatorConfig {
             (Mode::Thesis, None) => {}
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::aided::BiasModel;
+
+    #[test]
+    fn thesis_values() {
+        let c = EstimatorConfig::thesis(0.1);
+        c.validate().unwrap();
+        assert_eq!(c.p0_diag, [1.0; 9]);
+        assert_eq!(c.q_psd_diag, [1e-3; 9]);
+        assert_eq!(c.measurement_noise.depth_sigma_m, 0.001);
+        assert_eq!(c.measurement_noise.heading_sigma_rad, 0.062);
+        assert_eq!(c.measurement_noise.dvl_sigma_mps, 0.003);
+        assert_eq!(c.declination_rad, 0.1);
+        EstimatorConfig::thesis_aided(0.1).validate().unwrap();
+    }
+
+    /// Each bad value is reported with its field path.
+    #[test]
+    fn validation_names_the_field() {
+        type Edit = fn(&mut EstimatorConfig);
+        let cases: [(Edit, &str); 12] = [
+            (|c| c.gravity_mps2 = 0.0, "estimator.gravity_mps2"),
+            (|c| c.p0_diag[4] = 0.0, "estimator.p0_diag[4]"),
+            (|c| c.q_psd_diag[8] = -1.0, "estimator.q_psd_diag[8]"),
+            (|c| c.q_psd_diag[0] = f64::NAN, "estimator.q_psd_diag[0]"),
+            (
+                |c| c.imu_noise.gyro_density_radps_per_sqrt_hz = -1.0,
+                "estimator.imu_noise.gyro_density_radps_per_sqrt_hz",
+            ),
+            (
+                |c| c.measurement_noise.dvl_sigma_mps = -1.0,
+                "estimator.measurement_noise.dvl_sigma_mps",
+            ),
+            (|c| c.declination_rad = 4.0, "estimator.declination_rad"),
+            (
+                |c| c.initial_error = Some([0.0, f64::INFINITY, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+                "estimator.initial_error[1]",
+            ),
+            (|c| c.mode = Mode::Aided, "estimator.aided"),
+            (
+                |c| {
+                    *c = EstimatorConfig::thesis_aided(0.0);
+                    c.aided.as_mut().unwrap().bias_model = BiasModel::GaussMarkov { tau_s: 0.0 };
+                },
+                "estimator.aided.bias_model.gauss_markov.tau_s",
+            ),
+            (
+                |c| {
+                    *c = EstimatorConfig::thesis_aided(0.0);
+                    c.aided.as_mut().unwrap().gyro_bias_p0_sigma_radps = 0.0;
+                },
+                "estimator.aided.gyro_bias_p0_sigma_radps",
+            ),
+            (
+                |c| {
+                    *c = EstimatorConfig::thesis_aided(0.0);
+                    c.linearisation = Linearisation::Frozen;
+                    c.accel_model = AccelModel::SpecificForce;
+                },
+                "estimator.linearisation",
+            ),
+        ];
+        for (edit, field) in cases {
+            let mut c = EstimatorConfig::thesis(0.0);
+            edit(&mut c);
+            let e = c.validate().unwrap_err();
+            assert_eq!(e.field, field, "{e}");
+            assert!(e.to_string().starts_with(field));
+        }
+    }
+
+    #[test]
+    fn serde_round_trip_and_unknown_fields() {
+        let c = EstimatorConfig::thesis_aided(0.05);
+        let s = serde_json::to_string(&c).unwrap();
+        assert!(s.contains("\"mode\":\"aided\""));
+        assert!(s.contains("\"linearisation\":\"jacobian\""));
+        assert!(s.contains("\"accel_model\":\"body_linear\""));
+        let back: EstimatorConfig = serde_json::from_str(&s).unwrap();
+        assert_eq!(back, c);
+        let bad = s.replacen("\"mode\"", "\"typo\":1,\"mode\"", 1);
+        assert!(serde_json::from_str::<EstimatorConfig>(&bad).is_err());
+        let gm = serde_json::to_string(&BiasModel::GaussMarkov { tau_s: 300.0 }).unwrap();
+        assert_eq!(gm, r#"{"gauss_markov":{"tau_s":300.0}}"#);
     }
 }

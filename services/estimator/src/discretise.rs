@@ -93,7 +93,10 @@ pub fn expm<const N: usize>(a: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
 
 /// Solves `D X = B` by Gaussian elimination with partial pivoting (in place, on the stack).
 /// A singular `D` gives a NaN matrix.
-fn solve<const N: usize>(mut d: SMatrix<f64, N, N>, mut b: SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
+fn solve<const N: usize>(
+    mut d: SMatrix<f64, N, N>,
+    mut b: SMatrix<f64, N, N>,
+) -> SMatrix<f64, N, N> {
     for k in 0..N {
         let mut piv = k;
         for i in k + 1..N {
@@ -142,7 +145,8 @@ pub fn van_loan<const N: usize, const M: usize>(
     let mut c = SMatrix::<f64, M, M>::zeros();
     c.fixed_view_mut::<N, N>(0, 0).copy_from(&(-a * h));
     c.fixed_view_mut::<N, N>(0, N).copy_from(&(q_c * h));
-    c.fixed_view_mut::<N, N>(N, N).copy_from(&(a.transpose() * h));
+    c.fixed_view_mut::<N, N>(N, N)
+        .copy_from(&(a.transpose() * h));
     let e = expm(&c);
     let phi: SMatrix<f64, N, N> = e.fixed_view::<N, N>(N, N).transpose();
     let e12: SMatrix<f64, N, N> = e.fixed_view::<N, N>(0, N).into_owned();
@@ -207,6 +211,8 @@ pub fn series<const N: usize>(
     // At ‖A dt‖∞ ≤ 1/2 the k-th Φ term is ≤ 2^{−k}/k! and the k-th Q_d term ≤ dt‖Q‖/(k+1)!
     // (‖L‖ ≤ 2‖A‖): 25 terms are far more than round-off needs; the loop stops earlier.
     const MAX_TERMS: usize = 25;
+    // Stop when a term is below a quarter ulp of the sum (Frobenius norms, squared).
+    const TOL2: f64 = (f64::EPSILON * 0.25) * (f64::EPSILON * 0.25);
     let norm = inf_norm(a) * h.abs();
     if !norm.is_finite() || !h.is_finite() {
         let nan = SMatrix::from_element(f64::NAN);
@@ -218,6 +224,7 @@ pub fn series<const N: usize>(
     }
     let dt = h * 0.5_f64.powi(s);
     let adt = a * dt;
+    let mask = BlockMask::of(&adt);
     let mut phi = SMatrix::<f64, N, N>::identity();
     let mut e_term = phi;
     let mut d_term = q_c * dt;
@@ -225,15 +232,15 @@ pub fn series<const N: usize>(
     let (mut phi_done, mut qd_done) = (false, false);
     for k in 0..MAX_TERMS {
         if !phi_done {
-            e_term = adt * e_term * (1.0 / (k + 1) as f64);
+            e_term = mask.left_mul(&adt, &e_term) * (1.0 / (k + 1) as f64);
             phi += e_term;
-            phi_done = max_abs(&e_term) <= f64::EPSILON * 0.25 * max_abs(&phi);
+            phi_done = e_term.norm_squared() <= TOL2 * phi.norm_squared();
         }
         if !qd_done {
-            let g = adt * d_term;
+            let g = mask.left_mul(&adt, &d_term);
             d_term = (g + g.transpose()) * (1.0 / (k + 2) as f64);
             qd += d_term;
-            qd_done = max_abs(&d_term) <= f64::EPSILON * 0.25 * max_abs(&qd);
+            qd_done = d_term.norm_squared() <= TOL2 * qd.norm_squared();
         }
         if phi_done && qd_done {
             break;
@@ -244,6 +251,60 @@ pub fn series<const N: usize>(
         phi = phi * phi;
     }
     (phi, qd)
+}
+
+/// The non-zero 3×3 blocks of a matrix whose size is a multiple of 3 (the navigation
+/// matrices are block-sparse: 3 of 9 blocks in the thesis Jacobian, about 8 of 25 in the
+/// aided one), so that `A X` costs only the non-zero blocks.
+struct BlockMask {
+    blocks: [(usize, usize); Self::CAP],
+    len: usize,
+    /// False when `N` is not a multiple of 3 or too large: dense products.
+    sparse: bool,
+}
+
+impl BlockMask {
+    const CAP: usize = 64;
+
+    fn of<const N: usize>(a: &SMatrix<f64, N, N>) -> Self {
+        let mut m = Self {
+            blocks: [(0, 0); Self::CAP],
+            len: 0,
+            sparse: (N / 3) * 3 == N && (N / 3) * (N / 3) <= Self::CAP,
+        };
+        if m.sparse {
+            for bi in 0..N / 3 {
+                for bj in 0..N / 3 {
+                    if a.fixed_view::<3, 3>(3 * bi, 3 * bj)
+                        .iter()
+                        .any(|&x| x != 0.0)
+                    {
+                        m.blocks[m.len] = (bi, bj);
+                        m.len += 1;
+                    }
+                }
+            }
+        }
+        m
+    }
+
+    /// `A X`, visiting only the non-zero blocks of `A`.
+    fn left_mul<const N: usize>(
+        &self,
+        a: &SMatrix<f64, N, N>,
+        x: &SMatrix<f64, N, N>,
+    ) -> SMatrix<f64, N, N> {
+        if !self.sparse {
+            return a * x;
+        }
+        let mut c = SMatrix::<f64, N, N>::zeros();
+        for &(bi, bj) in &self.blocks[..self.len] {
+            let blk = a.fixed_view::<3, 3>(3 * bi, 3 * bj);
+            let xr = x.fixed_rows::<3>(3 * bj);
+            c.fixed_rows_mut::<3>(3 * bi).gemm(1.0, &blk, &xr, 1.0);
+        }
+        c
+    }
 }
 
 /// `Δ u` for the closed form: `Γ (B u)` with `Γ = I h + A h²/2`.
@@ -273,7 +334,10 @@ mod tests {
             let ws = w * scale;
             let want = Rotation3::new(ws).into_inner();
             let got = expm(&crate::kinematics::skew(&ws));
-            assert!((got - want).norm() < 1e-13 * (1.0 + ws.norm()), "scale {scale}");
+            assert!(
+                (got - want).norm() < 1e-13 * (1.0 + ws.norm()),
+                "scale {scale}"
+            );
         }
         let d = Matrix3::from_diagonal(&Vector3::new(-5.0, 0.1, 3.0));
         let got = expm(&d);
@@ -341,7 +405,8 @@ mod tests {
             let t = crate::kinematics::EulerTrig::new(&theta).t();
             let mut b = SMatrix::<f64, 9, 6>::zeros();
             b.fixed_view_mut::<3, 3>(3, 0).copy_from(&t);
-            b.fixed_view_mut::<3, 3>(6, 3).copy_from(&Matrix3::identity());
+            b.fixed_view_mut::<3, 3>(6, 3)
+                .copy_from(&Matrix3::identity());
             let (phi2, delta) = augmented::<9, 6, 15>(&a, &b, h);
             assert!(max_abs(&(cf.phi - phi2)) < 1e-14);
             assert!(max_abs(&(cf.gamma * b - delta)) < 1e-14 * max_abs(&delta));
@@ -363,7 +428,10 @@ mod tests {
             let (phi_s, qd_s) = series(&a, &q, h);
             let scale = max_abs(&phi).max(1.0);
             assert!(max_abs(&(phi - phi_s)) < 1e-12 * scale, "Φ at h = {h}");
-            assert!(max_abs(&(qd - qd_s)) < 1e-12 * max_abs(&qd), "Q_d at h = {h}");
+            assert!(
+                max_abs(&(qd - qd_s)) < 1e-12 * max_abs(&qd),
+                "Q_d at h = {h}"
+            );
         }
     }
 }

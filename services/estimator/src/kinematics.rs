@@ -79,7 +79,11 @@ impl EulerTrig {
     #[inline]
     pub fn t(&self) -> Matrix3<f64> {
         let Self {
-            sphi, cphi, sth, cth, ..
+            sphi,
+            cphi,
+            sth,
+            cth,
+            ..
         } = *self;
         let tth = sth / cth;
         Matrix3::new(
@@ -142,7 +146,11 @@ impl EulerTrig {
     /// ```
     pub fn d_tw_d_theta(&self, w: &Vector3<f64>) -> Matrix3<f64> {
         let Self {
-            sphi, cphi, sth, cth, ..
+            sphi,
+            cphi,
+            sth,
+            cth,
+            ..
         } = *self;
         let a = w.y * sphi + w.z * cphi;
         let b = w.y * cphi - w.z * sphi;
@@ -163,7 +171,11 @@ impl EulerTrig {
     /// `K = ∂(R(Θ)ᵀ g_n)/∂Θ` with `Rᵀ g_n = g [−sθ, cθ sφ, cθ cφ]`.
     pub fn d_rtg_d_theta(&self, g: f64) -> Matrix3<f64> {
         let Self {
-            sphi, cphi, sth, cth, ..
+            sphi,
+            cphi,
+            sth,
+            cth,
+            ..
         } = *self;
         Matrix3::new(
             0.0,
@@ -262,7 +274,11 @@ mod tests {
             (7.0, 7.0 - 2.0 * PI),
         ];
         for (a, want) in cases {
-            assert!((wrap_angle(a) - want).abs() < 1e-12, "wrap({a}) = {}", wrap_angle(a));
+            assert!(
+                (wrap_angle(a) - want).abs() < 1e-12,
+                "wrap({a}) = {}",
+                wrap_angle(a)
+            );
         }
     }
 

@@ -149,6 +149,9 @@ pub struct Estimate {
 }
 
 #[derive(Debug, Clone, PartialEq)]
+// One long-lived value per estimator, never moved in the hot path: the size difference
+// (2.1 kB against 0.9 kB) costs nothing, while a Box would add an indirection per step.
+#[allow(clippy::large_enum_variant)]
 enum Core {
     Thesis(Filter<9>),
     Aided(Filter<15>),
@@ -272,7 +275,11 @@ impl Estimator {
     }
 
     /// One tick: all IMU samples and measurements of `inputs`, in time order.
-    pub fn step(&mut self, tick: u64, inputs: &EstimatorInputs) -> Result<Estimate, EstimatorError> {
+    pub fn step(
+        &mut self,
+        tick: u64,
+        inputs: &EstimatorInputs,
+    ) -> Result<Estimate, EstimatorError> {
         for (i, s) in inputs.imu.iter().enumerate() {
             check_imu(tick, i, s)?;
             if i > 0 && s.t_s <= inputs.imu[i - 1].t_s {
@@ -469,19 +476,31 @@ impl Estimator {
     }
 
     /// Pressure-gauge update at `m.t_s` (predicting there with the latest IMU sample held).
-    pub fn update_depth(&mut self, tick: u64, m: &Timed<f64>) -> Result<UpdateReport, EstimatorError> {
+    pub fn update_depth(
+        &mut self,
+        tick: u64,
+        m: &Timed<f64>,
+    ) -> Result<UpdateReport, EstimatorError> {
         check_event(tick, &Event::Depth(*m))?;
         self.depth_update(tick, m, None)
     }
 
     /// Compass update with the magnetic heading `m.value` [rad].
-    pub fn update_heading(&mut self, tick: u64, m: &Timed<f64>) -> Result<UpdateReport, EstimatorError> {
+    pub fn update_heading(
+        &mut self,
+        tick: u64,
+        m: &Timed<f64>,
+    ) -> Result<UpdateReport, EstimatorError> {
         check_event(tick, &Event::Heading(*m))?;
         self.heading_update(tick, m, None)
     }
 
     /// DVL update with the body velocity `m.value` [m/s].
-    pub fn update_dvl(&mut self, tick: u64, m: &Timed<[f64; 3]>) -> Result<UpdateReport, EstimatorError> {
+    pub fn update_dvl(
+        &mut self,
+        tick: u64,
+        m: &Timed<[f64; 3]>,
+    ) -> Result<UpdateReport, EstimatorError> {
         check_event(tick, &Event::Dvl(*m))?;
         self.dvl_update(tick, m, None)
     }
@@ -620,8 +639,17 @@ pub fn bench_predict_update(config: &EstimatorConfig, n: u64) -> Result<f64, Est
         match k % 3 {
             0 => est.update_depth(k, &Timed { t_s, value: 15.0 })?,
             1 => est.update_heading(k, &Timed { t_s, value: 1.5 })?,
-            _ => est.update_dvl(k, &Timed { t_s, value: [1.3, 0.0, 0.0] })?,
+            _ => est.update_dvl(
+                k,
+                &Timed {
+                    t_s,
+                    value: [1.3, 0.0, 0.0],
+                },
+            )?,
         };
     }
     Ok(est.state().iter().sum())
 }
+
+#[cfg(feature = "shell")]
+pub mod shell;

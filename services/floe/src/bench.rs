@@ -138,6 +138,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
         kill: vec![],
         stop: vec![],
         absent: vec![],
+        inject: vec![],
         json: true,
         bus: BusArgs {
             session: None,

@@ -16,6 +16,18 @@ pub struct Cli {
 
 #[derive(Subcommand)]
 pub enum Cmd {
+    /// Runs a scenario: every service its own process over Zenoh (or `--in-process`).
+    Run(crate::run::RunArgs),
+    /// One service process of a distributed run (started by `floe run`).
+    Service(crate::run::ServiceArgs),
+    /// Scenario files: `floe scenario write` regenerates scenarios/thesis/ from the presets;
+    /// `floe scenario check FILE…` validates files.
+    Scenario {
+        /// `write` or `check`.
+        action: String,
+        /// Files to check, or the directory to write (default scenarios/thesis).
+        paths: Vec<PathBuf>,
+    },
     /// Benchmarks (`floe bench bus`).
     Bench(BenchArgs),
     /// The backbone's test chain: five seeded participants without physics.
@@ -106,6 +118,11 @@ pub struct ChainArgs {
     /// SIGSTOP a participant when the clock reaches a tick: NAME@TICK.
     #[arg(long)]
     pub stop: Vec<Fault>,
+    /// Publish hostile input from a foreign peer when the clock reaches a tick:
+    /// KIND[:PARTICIPANT]@TICK (kinds: garbage, truncated, version, foreign-session,
+    /// unknown-sender, mismatch, stale, flood).
+    #[arg(long)]
+    pub inject: Vec<crate::inject::Injection>,
     /// Do not start this participant (the run must fail at the join timeout).
     #[arg(long)]
     pub absent: Vec<String>,
@@ -155,6 +172,9 @@ pub fn main() -> i32 {
             crate::testkit_cmd::participant(&name, seed, decimate, pad, &bus)
         }
         Cmd::Bench(a) => crate::bench::bench(a),
+        Cmd::Run(a) => crate::run::run(a),
+        Cmd::Service(a) => crate::run::service(a),
+        Cmd::Scenario { action, paths } => scenario_cmd(&action, &paths),
         Cmd::Schemas { out } => write_schemas(&out),
     };
     match result {
@@ -180,4 +200,38 @@ fn write_schemas(out: &std::path::Path) -> anyhow::Result<i32> {
     }
     println!("wrote {}/schema.json and {}/golden/", out.display(), out.display());
     Ok(0)
+}
+
+fn scenario_cmd(action: &str, paths: &[PathBuf]) -> anyhow::Result<i32> {
+    use crate::scenario::{presets, Scenario};
+    match action {
+        "write" => {
+            let dir = paths.first().cloned().unwrap_or_else(|| PathBuf::from("scenarios/thesis"));
+            std::fs::create_dir_all(&dir)?;
+            for (stem, _, source) in presets::ALL {
+                let s = presets::preset(stem).expect("preset exists");
+                let header = format!(
+                    "# floe scenario `{stem}` — {source}.\n# Written by `floe scenario write` from the cores' thesis constructors; every value is explicit.\n\n"
+                );
+                let path = dir.join(format!("{stem}.toml"));
+                std::fs::write(&path, header + &s.to_toml())?;
+                println!("wrote {}", path.display());
+            }
+            Ok(0)
+        }
+        "check" => {
+            let mut bad = 0;
+            for p in paths {
+                match Scenario::load(p) {
+                    Ok(_) => println!("ok    {}", p.display()),
+                    Err(e) => {
+                        println!("error {e}");
+                        bad += 1;
+                    }
+                }
+            }
+            Ok(if bad == 0 { 0 } else { 1 })
+        }
+        other => anyhow::bail!("floe scenario {other}: expected `write` or `check`"),
+    }
 }

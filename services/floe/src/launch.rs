@@ -77,6 +77,8 @@ fn signal(pid: u32, sig: &str) {
 /// The watchdog over the children of a run.
 pub struct Children {
     pub procs: Vec<ChildProc>,
+    /// Hostile-input manipulator, if any.
+    pub injector: Option<crate::inject::Injector>,
     pub faults: Vec<Fault>,
     /// (participant, tick, wall time) of each injected fault.
     pub injected: Vec<(String, u64, Instant)>,
@@ -84,7 +86,7 @@ pub struct Children {
 
 impl Children {
     pub fn new(procs: Vec<ChildProc>, faults: Vec<Fault>) -> Self {
-        Children { procs, faults, injected: Vec::new() }
+        Children { procs, injector: None, faults, injected: Vec::new() }
     }
 
     /// Waits up to `grace` for every child to exit, then kills the rest (and resumes stopped
@@ -128,6 +130,9 @@ impl Drop for Children {
 
 impl Watchdog for Children {
     fn check(&mut self, tick: u64) -> Option<BusError> {
+        if let Some(inj) = &mut self.injector {
+            inj.at(tick);
+        }
         for f in &self.faults {
             if tick >= f.tick && !self.injected.iter().any(|(p, _, _)| p == &f.participant) {
                 if let Some(p) = self.procs.iter_mut().find(|p| p.name == f.participant) {

@@ -3,7 +3,11 @@
 
 mod bench;
 mod cli;
+mod inject;
 mod launch;
+mod run;
+mod scenario;
+mod services;
 mod testkit_cmd;
 
 fn main() {

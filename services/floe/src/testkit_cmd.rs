@@ -94,13 +94,17 @@ fn run_chain_result(a: &ChainArgs) -> anyhow::Result<ChainResult> {
                 .chain(a.stop.iter().cloned().map(|f| Fault { kill: false, ..f }))
                 .collect();
             let mut children = Children::new(procs, faults);
+            if !a.inject.is_empty() {
+                let mut o = child_bus.options(&session);
+                o.listen.clear();
+                children.injector = Some(crate::inject::Injector::new(&o, a.inject.clone())?);
+            }
             let cfg = ClockConfig { last_tick, dt_ns: DT_NS, window: 8 };
             let r = floe_bus::run_clock(&bus.options(&session), &roster, &cfg, &mut NullSink, &mut children);
             if let Some((p, tick, at)) = children.injected.first() {
-                eprintln!(
-                    "floe: injected fault into {p} at tick {tick}; run ended {:.3} s later",
-                    at.elapsed().as_secs_f64()
-                );
+                let d = at.elapsed().as_secs_f64();
+                eprintln!("floe: injected fault into {p} at tick {tick}; run ended {d:.3} s later");
+                println!("fault {p} tick {tick} detected_after_s {d:.3}");
             }
             let grace = if r.is_ok() { 3 } else { 1 };
             children.reap(std::time::Duration::from_secs(grace));

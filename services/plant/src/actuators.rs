@@ -167,7 +167,12 @@ pub fn tau(model: &VehicleModel, act: &ActuatorState, nu_r: &Vector6<f64>) -> Ve
 /// speed, per the configured [`PowerModel`]:
 /// * `ShaftTorque`: P = 2π n Q / η_drive = 2π K_Q ρ D⁵ n²|n| / η_drive (≥ 0 in both directions).
 /// * `ThrustPower`: P = |X_p| |u_r| / η.
-pub fn propulsion_power_w(model: &VehicleModel, power: &PowerModel, shaft_rev_s: f64, u_r: f64) -> f64 {
+pub fn propulsion_power_w(
+    model: &VehicleModel,
+    power: &PowerModel,
+    shaft_rev_s: f64,
+    u_r: f64,
+) -> f64 {
     match *power {
         PowerModel::ShaftTorque { drive_efficiency } => {
             std::f64::consts::TAU * shaft_rev_s * torque_nm(model, shaft_rev_s) / drive_efficiency
@@ -211,8 +216,14 @@ mod tests {
                 delta_r_rad: cmd,
             };
             let (next, flags) = advance(&c, &s, &cmd, h);
-            assert!((next.delta_r_rad - want).abs() < 1e-15, "{now} {cmd:?} {next:?}");
-            assert_eq!(next.shaft_rev_s, c.shaft_max_rev_s, "no shaft rate limit by default");
+            assert!(
+                (next.delta_r_rad - want).abs() < 1e-15,
+                "{now} {cmd:?} {next:?}"
+            );
+            assert_eq!(
+                next.shaft_rev_s, c.shaft_max_rev_s,
+                "no shaft rate limit by default"
+            );
             assert!(flags.shaft);
             assert_eq!(flags.rudder, cmd.delta_r_rad.abs() > c.fin_max_rad);
         }

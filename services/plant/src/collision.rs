@@ -109,7 +109,8 @@ pub fn impact(
     let v = Vector3::new(nu[0], nu[1], nu[2]);
     let w = Vector3::new(nu[3], nu[4], nu[5]);
     let v_point_b = v + w.cross(&Vector3::new(x_p, 0.0, 0.0));
-    let v_ned = trig.ned_from_body() * v_point_b - Vector3::new(ice_drift_ne_mps[0], ice_drift_ne_mps[1], 0.0);
+    let v_ned = trig.ned_from_body() * v_point_b
+        - Vector3::new(ice_drift_ne_mps[0], ice_drift_ne_mps[1], 0.0);
     let speed = v_ned.norm();
     if speed == 0.0 {
         return (0.0, 0.0);

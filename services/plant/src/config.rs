@@ -26,7 +26,11 @@ pub struct ConfigError {
 }
 
 impl ConfigError {
-    pub(crate) fn new(field: impl Into<String>, value: impl ToString, expected: impl Into<String>) -> Self {
+    pub(crate) fn new(
+        field: impl Into<String>,
+        value: impl ToString,
+        expected: impl Into<String>,
+    ) -> Self {
         Self {
             field: field.into(),
             value: value.to_string(),
@@ -298,9 +302,9 @@ impl PlantConfig {
             positive("plant.draft_ahead_distance_m", d, "m")?;
         }
         match self.power {
-            PowerModel::ShaftTorque { drive_efficiency: e } => {
-                unit_interval("plant.power.drive_efficiency", e)?
-            }
+            PowerModel::ShaftTorque {
+                drive_efficiency: e,
+            } => unit_interval("plant.power.drive_efficiency", e)?,
             PowerModel::ThrustPower {
                 propulsive_efficiency: e,
             } => unit_interval("plant.power.propulsive_efficiency", e)?,
@@ -369,11 +373,19 @@ impl VehicleConfig {
         for (name, m) in [("m_rb", &self.m_rb), ("m_a", &self.m_a)] {
             for (i, row) in m.iter().enumerate() {
                 for (j, x) in row.iter().enumerate() {
-                    finite(&format!("plant.vehicle.{name}[{i}][{j}]"), *x, "kg, kg m or kg m^2")?;
+                    finite(
+                        &format!("plant.vehicle.{name}[{i}][{j}]"),
+                        *x,
+                        "kg, kg m or kg m^2",
+                    )?;
                 }
             }
         }
-        positive("plant.vehicle.m_rb[0][0]", self.m_rb[0][0], "kg (vehicle mass)")?;
+        positive(
+            "plant.vehicle.m_rb[0][0]",
+            self.m_rb[0][0],
+            "kg (vehicle mass)",
+        )?;
         let d = &self.damping;
         for (name, x) in [
             ("d11", d.d11),
@@ -396,12 +408,20 @@ impl VehicleConfig {
             finite(&format!("plant.vehicle.r_b_m[{i}]"), self.r_b_m[i], "m")?;
         }
         positive("plant.vehicle.rho_kg_m3", self.rho_kg_m3, "kg/m^3")?;
-        non_negative("plant.vehicle.fins.cl_alpha", self.fins.cl_alpha, "(per rad)")?;
+        non_negative(
+            "plant.vehicle.fins.cl_alpha",
+            self.fins.cl_alpha,
+            "(per rad)",
+        )?;
         non_negative("plant.vehicle.fins.s_fin_m2", self.fins.s_fin_m2, "m^2")?;
         finite("plant.vehicle.fins.x_fin_m", self.fins.x_fin_m, "m")?;
         non_negative("plant.vehicle.propeller.k_t", self.propeller.k_t, "(-)")?;
         non_negative("plant.vehicle.propeller.k_q", self.propeller.k_q, "(-)")?;
-        positive("plant.vehicle.propeller.d_prop_m", self.propeller.d_prop_m, "m")?;
+        positive(
+            "plant.vehicle.propeller.d_prop_m",
+            self.propeller.d_prop_m,
+            "m",
+        )?;
         Ok(())
     }
 }
@@ -430,11 +450,19 @@ impl ActuatorConfig {
                 "0 < value < 1.5708 rad (90 deg)",
             ));
         }
-        positive("plant.actuators.fin_rate_max_rad_s", self.fin_rate_max_rad_s, "rad/s")?;
+        positive(
+            "plant.actuators.fin_rate_max_rad_s",
+            self.fin_rate_max_rad_s,
+            "rad/s",
+        )?;
         if let Some(t) = self.fin_lag_s {
             positive("plant.actuators.fin_lag_s", t, "s")?;
         }
-        positive("plant.actuators.shaft_max_rev_s", self.shaft_max_rev_s, "rev/s")?;
+        positive(
+            "plant.actuators.shaft_max_rev_s",
+            self.shaft_max_rev_s,
+            "rev/s",
+        )?;
         if let Some(r) = self.shaft_rate_max_rev_s2 {
             positive("plant.actuators.shaft_rate_max_rev_s2", r, "rev/s^2")?;
         }
@@ -451,7 +479,11 @@ impl EnvironmentConfig {
         match &self.current {
             CurrentConfig::Constant { v_ned_mps } => {
                 for (i, v) in v_ned_mps.iter().enumerate() {
-                    finite(&format!("plant.environment.current.v_ned_mps[{i}]"), *v, "m/s")?;
+                    finite(
+                        &format!("plant.environment.current.v_ned_mps[{i}]"),
+                        *v,
+                        "m/s",
+                    )?;
                 }
             }
             CurrentConfig::GaussMarkov {
@@ -471,7 +503,11 @@ impl EnvironmentConfig {
                         "m/s",
                     )?;
                 }
-                positive("plant.environment.current.time_constant_s", *time_constant_s, "s")?;
+                positive(
+                    "plant.environment.current.time_constant_s",
+                    *time_constant_s,
+                    "s",
+                )?;
             }
         }
         for i in 0..2 {
@@ -523,7 +559,11 @@ pub(crate) fn finite(field: &str, x: f64, unit: &str) -> Result<(), ConfigError>
     if x.is_finite() {
         Ok(())
     } else {
-        Err(ConfigError::new(field, x, format!("a finite number {unit}")))
+        Err(ConfigError::new(
+            field,
+            x,
+            format!("a finite number {unit}"),
+        ))
     }
 }
 

@@ -37,19 +37,40 @@ pub struct Derivative {
 }
 
 /// Evaluate the equations of motion at (η, ν).
-pub fn derivative(model: &VehicleModel, eta: &Vector6<f64>, nu: &Vector6<f64>, held: &HeldInputs) -> Derivative {
+pub fn derivative(
+    model: &VehicleModel,
+    eta: &Vector6<f64>,
+    nu: &Vector6<f64>,
+    held: &HeldInputs,
+) -> Derivative {
     derivative_with_trig(model, nu, held, EulerTrig::new(eta[3], eta[4], eta[5]))
 }
 
 /// Evaluate the equations of motion at (η, ν) given the trig of η's Euler angles (the
 /// derivative does not depend on the position).
-pub fn derivative_with_trig(model: &VehicleModel, nu: &Vector6<f64>, held: &HeldInputs, t: EulerTrig) -> Derivative {
+pub fn derivative_with_trig(
+    model: &VehicleModel,
+    nu: &Vector6<f64>,
+    held: &HeldInputs,
+    t: EulerTrig,
+) -> Derivative {
     let r = t.ned_from_body();
     let v = nu.fixed_rows::<3>(0).into_owned();
     let w = nu.fixed_rows::<3>(3).into_owned();
     // Current in body axes, v_c^b = Rᵀ v_c^n.
-    let vc_b = r.tr_mul(&held.current_ned_mps);
-    let nu_r = Vector6::new(nu[0] - vc_b.x, nu[1] - vc_b.y, nu[2] - vc_b.z, nu[3], nu[4], nu[5]);
+    let vc_b = if held.current_ned_mps == Vector3::zeros() {
+        Vector3::zeros()
+    } else {
+        r.tr_mul(&held.current_ned_mps)
+    };
+    let nu_r = Vector6::new(
+        nu[0] - vc_b.x,
+        nu[1] - vc_b.y,
+        nu[2] - vc_b.z,
+        nu[3],
+        nu[4],
+        nu[5],
+    );
     let rhs = tau(model, &held.actuators, &nu_r)
         - model.coriolis_rb(&nu_r)
         - model.coriolis_added(&nu_r)
@@ -62,7 +83,14 @@ pub fn derivative_with_trig(model: &VehicleModel, nu: &Vector6<f64>, held: &Held
     nu_dot[1] += vc_dot.y;
     nu_dot[2] += vc_dot.z;
     let p_dot = r * v;
-    let th_dot = t.t_theta() * w;
+    // Θ̇ = T_Θ(Θ) ω, eq. 2.29, written out (one division).
+    let inv_cth = 1.0 / t.cth;
+    let sq_cr = t.sphi * w.y + t.cphi * w.z;
+    let th_dot = Vector3::new(
+        w.x + sq_cr * t.sth * inv_cth,
+        t.cphi * w.y - t.sphi * w.z,
+        sq_cr * inv_cth,
+    );
     Derivative {
         eta_dot: Vector6::new(p_dot.x, p_dot.y, p_dot.z, th_dot.x, th_dot.y, th_dot.z),
         nu_dot,
@@ -74,7 +102,8 @@ pub fn derivative_with_trig(model: &VehicleModel, nu: &Vector6<f64>, held: &Held
 /// One classical RK4 step of length `h` from (η, ν). `k1` may be supplied when the caller
 /// already evaluated the derivative at the start with the same held inputs (bit-identical
 /// to recomputing it). The stage trig comes from the start's by angle addition
-/// ([`EulerTrig::shifted`]).
+/// ([`EulerTrig::shifted`]). Returns (η₁, ν₁) and the trig of η₁'s angles by the same
+/// angle addition (the plant resynchronises with exact `sin_cos` once per tick).
 pub fn rk4_substep(
     model: &VehicleModel,
     eta: &Vector6<f64>,
@@ -82,7 +111,7 @@ pub fn rk4_substep(
     held: &HeldInputs,
     h: f64,
     k1: Option<&Derivative>,
-) -> (Vector6<f64>, Vector6<f64>) {
+) -> (Vector6<f64>, Vector6<f64>, EulerTrig) {
     let k1 = match k1 {
         Some(k) => *k,
         None => derivative(model, eta, nu, held),
@@ -98,9 +127,10 @@ pub fn rk4_substep(
     let k3 = stage(&k2, hh);
     let k4 = stage(&k3, h);
     let s = h / 6.0;
-    let eta1 = eta + s * (k1.eta_dot + 2.0 * k2.eta_dot + 2.0 * k3.eta_dot + k4.eta_dot);
+    let d_eta = s * (k1.eta_dot + 2.0 * k2.eta_dot + 2.0 * k3.eta_dot + k4.eta_dot);
+    let eta1 = eta + d_eta;
     let nu1 = nu + s * (k1.nu_dot + 2.0 * k2.nu_dot + 2.0 * k3.nu_dot + k4.nu_dot);
-    (eta1, nu1)
+    (eta1, nu1, k1.trig.shifted(d_eta[3], d_eta[4], d_eta[5]))
 }
 
 /// Wrap an angle to (−π, π]; values already in range are returned unchanged (bit-exact).

@@ -40,11 +40,14 @@ pub mod plant;
 pub mod rng;
 pub mod vehicle;
 
+#[cfg(feature = "shell")]
+pub mod shell;
+
 pub use actuators::{ActuatorCommand, ActuatorState, SaturationFlags};
 pub use collision::CollisionEvent;
 pub use config::{
-    ActuatorConfig, ConfigError, CurrentConfig, DampingConfig, EnvironmentConfig, FinConfig, HullConfig,
-    PlantConfig, PowerModel, PropellerConfig, VehicleConfig,
+    ActuatorConfig, ConfigError, CurrentConfig, DampingConfig, EnvironmentConfig, FinConfig,
+    HullConfig, PlantConfig, PowerModel, PropellerConfig, VehicleConfig,
 };
 pub use error::PlantError;
 pub use ice::generator::{GeneratedIce, IceConfig};
@@ -63,13 +66,19 @@ pub fn bench_plant_steps(n: usize) -> f64 {
     let mut plant = Plant::new(&cfg, IceField::open_water(), init).expect("thesis config is valid");
     let mut checksum = 0.0;
     for k in 0..=n as u64 {
-        let rudder = if (k / 500) % 2 == 0 { 5f64.to_radians() } else { -5f64.to_radians() };
+        let rudder = if (k / 500) % 2 == 0 {
+            5f64.to_radians()
+        } else {
+            -5f64.to_radians()
+        };
         let cmd = ActuatorCommand {
             shaft_rev_s: shaft,
             delta_s_rad: 0.0,
             delta_r_rad: rudder,
         };
-        let o = plant.step(k, &cmd).expect("open-water thesis run is well-posed");
+        let o = plant
+            .step(k, &cmd)
+            .expect("open-water thesis run is well-posed");
         checksum = o.eta[0] + o.eta[1] + o.eta[2] + o.eta[5];
     }
     checksum

@@ -152,7 +152,10 @@ pub fn measure_steady(samples: &[TrajectorySample], from_s: f64) -> Option<Stead
     let yaw_rate = dpsi / dur;
     let mean_r = mean(&|s| s.nu[5]);
     let yaw_var = if mean_r.abs() > 1e-9 {
-        w.iter().map(|s| (s.nu[5] - mean_r).abs()).fold(0.0, f64::max) / mean_r.abs()
+        w.iter()
+            .map(|s| (s.nu[5] - mean_r).abs())
+            .fold(0.0, f64::max)
+            / mean_r.abs()
     } else {
         0.0
     };
@@ -168,7 +171,9 @@ pub fn measure_steady(samples: &[TrajectorySample], from_s: f64) -> Option<Stead
     // Horizontal speed over ground from the path length.
     let mut path = 0.0;
     for pair in w.windows(2) {
-        path += ((pair[1].eta[0] - pair[0].eta[0]).powi(2) + (pair[1].eta[1] - pair[0].eta[1]).powi(2)).sqrt();
+        path += ((pair[1].eta[0] - pair[0].eta[0]).powi(2)
+            + (pair[1].eta[1] - pair[0].eta[1]).powi(2))
+        .sqrt();
     }
     let u_h = path / dur;
     let rate_d = (yaw_rate.abs() > 1e-6).then(|| 2.0 * u_h / yaw_rate.abs());
@@ -198,17 +203,33 @@ pub fn open_loop_report(
     settle_s: f64,
     measure_s: f64,
 ) -> Result<(SteadyReport, Vec<TrajectorySample>), PlantError> {
-    let n = cmd.shaft_rev_s.clamp(-cfg.actuators.shaft_max_rev_s, cfg.actuators.shaft_max_rev_s);
+    let n = cmd.shaft_rev_s.clamp(
+        -cfg.actuators.shaft_max_rev_s,
+        cfg.actuators.shaft_max_rev_s,
+    );
     let initial = InitialState {
         eta: [0.0, 0.0, start_depth_m, 0.0, 0.0, 0.0],
-        nu: [steady_surge_speed_mps(&cfg.vehicle, n), 0.0, 0.0, 0.0, 0.0, 0.0],
+        nu: [
+            steady_surge_speed_mps(&cfg.vehicle, n),
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+        ],
         actuators: ActuatorState {
             shaft_rev_s: n,
             delta_s_rad: 0.0,
             delta_r_rad: 0.0,
         },
     };
-    let samples = run_open_loop(cfg, IceField::open_water(), initial, cmd, settle_s + measure_s)?;
+    let samples = run_open_loop(
+        cfg,
+        IceField::open_water(),
+        initial,
+        cmd,
+        settle_s + measure_s,
+    )?;
     let report = measure_steady(&samples, settle_s).ok_or_else(|| PlantError::InitialState {
         field: "measure_s".into(),
         value: measure_s,

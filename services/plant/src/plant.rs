@@ -23,7 +23,9 @@ use crate::config::PlantConfig;
 use crate::current::OceanCurrent;
 use crate::error::PlantError;
 use crate::ice::IceField;
-use crate::integrate::{derivative, rk4_substep, wrap_pi, Derivative, HeldInputs};
+use crate::integrate::{
+    derivative, derivative_with_trig, rk4_substep, wrap_pi, Derivative, HeldInputs,
+};
 use crate::rng::derive_seed;
 use crate::vehicle::{EulerTrig, VehicleModel};
 
@@ -170,7 +172,11 @@ fn accel_body(nu: &Vector6<f64>, nu_dot: &Vector6<f64>) -> [f64; 3] {
 impl Plant {
     /// Build a plant; validates the config and the initial state (finite, |θ| below the
     /// limit, actuators within their saturation limits).
-    pub fn new(cfg: &PlantConfig, ice: IceField, initial: InitialState) -> Result<Self, PlantError> {
+    pub fn new(
+        cfg: &PlantConfig,
+        ice: IceField,
+        initial: InitialState,
+    ) -> Result<Self, PlantError> {
         cfg.validate()?;
         let model = VehicleModel::new(&cfg.vehicle)?;
         for (name, v) in [("eta", &initial.eta), ("nu", &initial.nu)] {
@@ -194,9 +200,24 @@ impl Plant {
         let a = &initial.actuators;
         let am = &cfg.actuators;
         for (field, x, lim, unit) in [
-            ("actuators.shaft_rev_s", a.shaft_rev_s, am.shaft_max_rev_s, "rev/s"),
-            ("actuators.delta_s_rad", a.delta_s_rad, am.fin_max_rad, "rad"),
-            ("actuators.delta_r_rad", a.delta_r_rad, am.fin_max_rad, "rad"),
+            (
+                "actuators.shaft_rev_s",
+                a.shaft_rev_s,
+                am.shaft_max_rev_s,
+                "rev/s",
+            ),
+            (
+                "actuators.delta_s_rad",
+                a.delta_s_rad,
+                am.fin_max_rad,
+                "rad",
+            ),
+            (
+                "actuators.delta_r_rad",
+                a.delta_r_rad,
+                am.fin_max_rad,
+                "rad",
+            ),
         ] {
             if !(x.is_finite() && x.abs() <= lim) {
                 return Err(PlantError::InitialState {
@@ -210,7 +231,11 @@ impl Plant {
         eta[3] = wrap_pi(eta[3]);
         eta[5] = wrap_pi(eta[5]);
         Ok(Self {
-            current: OceanCurrent::new(&cfg.environment.current, derive_seed(cfg.seed, "plant/current"), cfg.dt_s),
+            current: OceanCurrent::new(
+                &cfg.environment.current,
+                derive_seed(cfg.seed, "plant/current"),
+                cfg.dt_s,
+            ),
             h: cfg.substep_s(),
             cfg: cfg.clone(),
             model,
@@ -305,7 +330,8 @@ impl Plant {
                 current_ned_mps: held_current,
             };
             let d = derivative(&self.model, &eta, &nu, &held);
-            let c = collision::clearance(&self.ice, hull, &eta, &d.trig, 0.0, drift).map_err(Self::ice_err(0, "contact check".into()))?;
+            let c = collision::clearance(&self.ice, hull, &eta, &d.trig, 0.0, drift)
+                .map_err(Self::ice_err(0, "contact check".into()))?;
             if c.clearance_m <= 0.0 {
                 collisions.push(self.event(0, 0.0, &eta, &nu, c)?);
                 in_contact = true;
@@ -327,8 +353,14 @@ impl Plant {
                     Some((hl, d)) if hl == held => d,
                     _ => derivative(&self.model, &eta, &nu, &held),
                 };
-                let p0 = actuators::propulsion_power_w(&self.model, &cfg.power, act.shaft_rev_s, k1.nu_r[0]);
-                let (mut eta1, nu1) = rk4_substep(&self.model, &eta, &nu, &held, h, Some(&k1));
+                let p0 = actuators::propulsion_power_w(
+                    &self.model,
+                    &cfg.power,
+                    act.shaft_rev_s,
+                    k1.nu_r[0],
+                );
+                let (mut eta1, nu1, trig1) =
+                    rk4_substep(&self.model, &eta, &nu, &held, h, Some(&k1));
                 eta1[3] = wrap_pi(eta1[3]);
                 eta1[5] = wrap_pi(eta1[5]);
                 if !(eta1.iter().all(|x| x.is_finite()) && nu1.iter().all(|x| x.is_finite())) {
@@ -348,7 +380,14 @@ impl Plant {
                         eta: arr(&eta1),
                     });
                 }
-                let d1 = derivative(&self.model, &eta1, &nu1, &held);
+                // Trig of the end state: by angle addition within the tick, exact at its end
+                // (bounds the rounding drift to a few ulp; deterministic either way).
+                let trig1 = if j + 1 == cfg.substeps {
+                    trig_of(&eta1)
+                } else {
+                    trig1
+                };
+                let d1 = derivative_with_trig(&self.model, &nu1, &held, trig1);
                 if !d1.nu_dot.iter().all(|x| x.is_finite()) {
                     return Err(PlantError::NonFiniteState {
                         tick,
@@ -357,7 +396,12 @@ impl Plant {
                         nu: arr(&nu1),
                     });
                 }
-                let p1 = actuators::propulsion_power_w(&self.model, &cfg.power, act.shaft_rev_s, d1.nu_r[0]);
+                let p1 = actuators::propulsion_power_w(
+                    &self.model,
+                    &cfg.power,
+                    act.shaft_rev_s,
+                    d1.nu_r[0],
+                );
                 energy_j += 0.5 * (p0 + p1) * h;
                 let t_start = t0 + f64::from(j) * h;
                 let t_end = if j + 1 == cfg.substeps {
@@ -467,9 +511,10 @@ impl Plant {
         let mut at_hi = None;
         for _ in 0..40 {
             let mid = 0.5 * (lo + hi);
-            let (e, n) = rk4_substep(&self.model, eta, nu, held, mid, Some(k1));
-            let c = collision::clearance(&self.ice, &cfg.hull, &e, &trig_of(&e), t_start + mid, drift)
-                .map_err(Self::ice_err(tick, "contact refinement".into()))?;
+            let (e, n, _) = rk4_substep(&self.model, eta, nu, held, mid, Some(k1));
+            let c =
+                collision::clearance(&self.ice, &cfg.hull, &e, &trig_of(&e), t_start + mid, drift)
+                    .map_err(Self::ice_err(tick, "contact refinement".into()))?;
             if c.clearance_m <= 0.0 {
                 hi = mid;
                 at_hi = Some((e, n, c));
@@ -480,9 +525,16 @@ impl Plant {
         let (e, n, c) = match at_hi {
             Some(x) => x,
             None => {
-                let (e, n) = rk4_substep(&self.model, eta, nu, held, hi, Some(k1));
-                let c = collision::clearance(&self.ice, &cfg.hull, &e, &trig_of(&e), t_start + hi, drift)
-                    .map_err(Self::ice_err(tick, "contact refinement".into()))?;
+                let (e, n, _) = rk4_substep(&self.model, eta, nu, held, hi, Some(k1));
+                let c = collision::clearance(
+                    &self.ice,
+                    &cfg.hull,
+                    &e,
+                    &trig_of(&e),
+                    t_start + hi,
+                    drift,
+                )
+                .map_err(Self::ice_err(tick, "contact refinement".into()))?;
                 (e, n, c)
             }
         };

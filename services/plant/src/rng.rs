@@ -25,8 +25,9 @@ pub fn splitmix64(x: u64) -> u64 {
 /// Seed for a named sub-component: `h = splitmix64(seed)`, then for every byte `b` of `name`
 /// `h = splitmix64(h ^ b)`. Fixed and documented so any language can reproduce it.
 pub fn derive_seed(scenario_seed: u64, name: &str) -> u64 {
-    name.bytes()
-        .fold(splitmix64(scenario_seed), |h, b| splitmix64(h ^ u64::from(b)))
+    name.bytes().fold(splitmix64(scenario_seed), |h, b| {
+        splitmix64(h ^ u64::from(b))
+    })
 }
 
 /// A seeded ChaCha8 stream with the distributions the plant uses.

@@ -41,7 +41,7 @@ pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 /// Sines and cosines of the Euler angles, computed once per evaluation.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EulerTrig {
     /// sin φ, cos φ
     pub sphi: f64,
@@ -118,7 +118,13 @@ impl EulerTrig {
     /// T_Θ(Θ), eq. 2.29 (Euler-angle rates from body angular velocity). Singular at θ = ±90°;
     /// the plant stops before `max_pitch_rad`.
     pub fn t_theta(&self) -> Matrix3<f64> {
-        let Self { sphi, cphi, sth, cth, .. } = *self;
+        let Self {
+            sphi,
+            cphi,
+            sth,
+            cth,
+            ..
+        } = *self;
         let tth = sth / cth;
         Matrix3::new(
             1.0,
@@ -141,12 +147,15 @@ pub fn small_sin_cos(x: f64) -> (f64, f64) {
         let s = x
             * (1.0
                 - x2 / 6.0
-                    * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0 * (1.0 - x2 / 110.0)))));
+                    * (1.0
+                        - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0 * (1.0 - x2 / 110.0)))));
         let c = 1.0
             - x2 / 2.0
                 * (1.0
                     - x2 / 12.0
-                        * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0 * (1.0 - x2 / 132.0)))));
+                        * (1.0
+                            - x2 / 30.0
+                                * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0 * (1.0 - x2 / 132.0)))));
         (s, c)
     } else {
         x.sin_cos()
@@ -479,9 +488,39 @@ mod tests {
     #[test]
     fn rotation_is_product_of_elementary_rotations() {
         let (phi, th, psi): (f64, f64, f64) = (0.3, -0.4, 2.0);
-        let rx = Matrix3::new(1.0, 0.0, 0.0, 0.0, phi.cos(), -phi.sin(), 0.0, phi.sin(), phi.cos());
-        let ry = Matrix3::new(th.cos(), 0.0, th.sin(), 0.0, 1.0, 0.0, -th.sin(), 0.0, th.cos());
-        let rz = Matrix3::new(psi.cos(), -psi.sin(), 0.0, psi.sin(), psi.cos(), 0.0, 0.0, 0.0, 1.0);
+        let rx = Matrix3::new(
+            1.0,
+            0.0,
+            0.0,
+            0.0,
+            phi.cos(),
+            -phi.sin(),
+            0.0,
+            phi.sin(),
+            phi.cos(),
+        );
+        let ry = Matrix3::new(
+            th.cos(),
+            0.0,
+            th.sin(),
+            0.0,
+            1.0,
+            0.0,
+            -th.sin(),
+            0.0,
+            th.cos(),
+        );
+        let rz = Matrix3::new(
+            psi.cos(),
+            -psi.sin(),
+            0.0,
+            psi.sin(),
+            psi.cos(),
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+        );
         assert!((ned_from_body(phi, th, psi) - rz * ry * rx).norm() < 1e-15);
     }
 }

@@ -18,16 +18,19 @@
 //! * [`declination`]: [`declination_rad`] from the World Magnetic Model;
 //! * [`uhi`]: the radiance law (eq. 3.5, with a Beer–Lambert option);
 //! * [`faults`]: the fault hooks;
-//! * [`suite`]: [`SensorSuite::new`] / [`SensorSuite::step`].
+//! * [`suite`]: [`SensorSuite::new`] / [`SensorSuite::step`];
+//! * `shell` (feature `shell`): the bus participant, the only module that knows the bus.
 //!
-//! Architecture invariant: this library knows nothing about the bus, files, clocks or global
-//! randomness; the same seed and inputs give the same bytes.
+//! Architecture invariant: this library (the core, everything but `shell`) knows nothing about
+//! the bus, files, clocks or global randomness; the same seed and inputs give the same bytes.
 
 pub mod config;
 pub mod declination;
 pub mod faults;
 pub mod noise;
 pub mod seed;
+#[cfg(feature = "shell")]
+pub mod shell;
 pub mod suite;
 pub mod uhi;
 

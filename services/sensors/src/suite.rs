@@ -28,7 +28,9 @@
 //!
 //! Sampling: a sensor with period `n` ticks samples at ticks `k` with `k % n == 0`; its error
 //! processes advance once per sample (also while faulted, or while the GPS has no fix), with
-//! `h = n Δt` (the IMU: `h = 1/rate`). Ticks must come in order, one after the other.
+//! `h = n Δt` (the IMU: `h = 1/rate`). Ticks must come in order, one after the other. The IMU
+//! samples the plant sub-steps of the interval ending at tick k; at tick 0 the plant has no
+//! interval yet and may send no sub-steps, and the IMU then emits nothing at tick 0.
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -632,7 +634,10 @@ impl SensorSuite {
             check_arr(&format!("substeps[{k}].nu_dot"), &s.nu_dot)?;
         }
         if let Some(imu) = &self.imu {
-            if inp.substeps.len() != imu.per_tick {
+            // Tick 0 has no plant interval before it (the plant reports no sub-steps then): the
+            // IMU emits no sample at tick 0 and its noise does not advance.
+            let first_tick_without_interval = tick == 0 && inp.substeps.is_empty();
+            if inp.substeps.len() != imu.per_tick && !first_tick_without_interval {
                 return Err(SensorError::ImuSubsteps {
                     tick,
                     expected: imu.per_tick,

@@ -490,3 +490,29 @@ fn structural_input_errors() {
         "sensors.dvl.rate_hz = -1: expected > 0 Hz"
     );
 }
+
+/// The plant reports no sub-steps at tick 0 (no interval precedes t = 0): the suite accepts that
+/// at tick 0 only, the IMU then emits nothing while the other sensors sample as usual; later
+/// ticks still need every sub-step.
+#[test]
+fn tick_zero_without_substeps() {
+    let c = SensorsConfig::thesis();
+    let truth = Truth::still();
+    let mut s = SensorSuite::new(&c, 3, 0.0).unwrap();
+    let mut first = truth.inputs(0);
+    first.substeps.clear();
+    let o0 = s.step(0, &first).unwrap();
+    assert!(o0.imu.is_empty() && o0.errors.imu.is_empty());
+    assert!(o0.depth.is_some(), "the other sensors sample at tick 0 as usual");
+    assert_eq!(s.step(1, &truth.inputs(1)).unwrap().imu.len(), 4);
+    let mut none = truth.inputs(2);
+    none.substeps.clear();
+    assert_eq!(
+        s.step(2, &none).unwrap_err(),
+        SensorError::ImuSubsteps {
+            tick: 2,
+            expected: 4,
+            got: 0
+        }
+    );
+}

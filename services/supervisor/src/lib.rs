@@ -20,8 +20,9 @@
 //! at the next tick, this tick's [`SupervisorEvent`]s, `end_of_run` and the [`MissionOutcome`].
 //! [`Supervisor::metrics`] returns the run report ([`MissionMetrics`]).
 //!
-//! Architecture invariant: this crate knows nothing about the bus; no I/O, no clock, no
-//! randomness. Time is tick·Δt. Everything is deterministic.
+//! Architecture invariant: this crate (the core, everything but `shell`) knows nothing about the
+//! bus; no I/O, no clock, no randomness. Time is tick·Δt. Everything is deterministic. The
+//! `shell` module (feature `shell`) maps the bus samples to and from the core.
 //!
 //! Modules, in the order a step runs: [`battery`] (energy balance), [`radiance_log`],
 //! [`health`] (sensor watchdog), [`aborts`] (causes and manoeuvre), [`phases`] (state machine),
@@ -37,6 +38,8 @@ pub mod metrics;
 pub mod mission;
 pub mod phases;
 pub mod radiance_log;
+#[cfg(feature = "shell")]
+pub mod shell;
 
 pub use aborts::{abort_target_depth_m, AbortReason, AbortRecord, ExternalAbort};
 pub use battery::{BatteryState, J_PER_WH};
@@ -141,6 +144,11 @@ impl Supervisor {
     /// The outcome, once the run ended.
     pub fn outcome(&self) -> Option<&MissionOutcome> {
         self.outcome.as_ref()
+    }
+
+    /// The battery's state of charge now, in [0, 1] ([`battery`]).
+    pub fn state_of_charge(&self) -> f64 {
+        self.battery.state_of_charge()
     }
 
     /// Inject an abort detected outside the supervisor (loss of contact found by the bus layer,

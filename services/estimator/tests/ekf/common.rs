@@ -13,8 +13,8 @@
 //! `R` comes from nalgebra's `Rotation3::from_euler_angles` (ZYX), independent of the crate.
 
 use floe_estimator::{
-    AccelModel, Estimate, Estimator, EstimatorConfig, EstimatorInputs, ImuSample,
-    InitialEstimate, PositionFix, Timed,
+    AccelModel, Estimate, Estimator, EstimatorConfig, EstimatorInputs, ImuSample, InitialEstimate,
+    PositionFix, Timed,
 };
 use nalgebra::{Rotation3, Vector3};
 use rand_chacha::rand_core::{RngCore, SeedableRng};
@@ -422,7 +422,7 @@ pub fn inputs(
         })
         .collect();
     let t_end = ((k + 1) * n) as f64 * h;
-    let due = |every: Option<u64>| every.is_some_and(|e| (k + 1) % e == 0);
+    let due = |every: Option<u64>| every.is_some_and(|e| (k + 1).is_multiple_of(e));
     let depth = due(plan.depth_every).then(|| Timed {
         t_s: t_end,
         value: truth.pos(t_end).z + ch.depth.next(),

@@ -23,8 +23,9 @@
 //!
 //! **Defaults** ([`IceConfig::thesis_like`]): area N, E ∈ [−50, 350] m (the Table B.1
 //! lawn-mower pattern spans N 45..225, E 40..250, plus margin), 0.5 m grid, level draft
-//! 3.0 m, keel cut-off 5 m, mean excess 1.5 m, cap 10 m, mean spacing 60 m (σ_ln = 0.7),
-//! width ratio 3.9, orientations ±60° about the transect normal, ±30 % along-axis variation,
+//! 3.0 m, keel cut-off 5 m, mean excess 1.5 m, cap 10 m, mean spacing 120 m (σ_ln = 0.7),
+//! width ratio 3.9, orientations ±90° about the transect normal (uniformly random, so the
+//! E-W lawn-mower legs cross keels whatever the transect direction), ±30 % along-axis variation,
 //! roughness σ = 0.1 m at 10-60 m wavelengths, freeboard t_s = 0.1 m (Table 4.1).
 //!
 //! *Why a 3 m level draft* (real modal drafts are nearer 2 m): with Table 4.1's constants
@@ -136,11 +137,11 @@ impl IceConfig {
                 cutoff_draft_m: 5.0,
                 excess_scale_m: 1.5,
                 max_draft_m: 10.0,
-                spacing_mean_m: 60.0,
+                spacing_mean_m: 120.0,
                 spacing_log_sigma: 0.7,
                 width_ratio: 3.9,
                 flat_bottom_fraction: 0.0,
-                orientation_spread_rad: 60f64.to_radians(),
+                orientation_spread_rad: std::f64::consts::FRAC_PI_2,
                 along_variation: 0.3,
                 along_wavelength_min_m: 40.0,
                 along_wavelength_max_m: 150.0,
@@ -166,49 +167,102 @@ impl IceConfig {
             return Err(invalid("ice.grid_spacing_m", h, "> 0 m"));
         }
         if a.n_max_m < a.n_min_m + h {
-            return Err(invalid("ice.area.n_max_m", a.n_max_m, format!(">= n_min_m + grid_spacing_m = {} m", a.n_min_m + h)));
+            return Err(invalid(
+                "ice.area.n_max_m",
+                a.n_max_m,
+                format!(">= n_min_m + grid_spacing_m = {} m", a.n_min_m + h),
+            ));
         }
         if a.e_max_m < a.e_min_m + h {
-            return Err(invalid("ice.area.e_max_m", a.e_max_m, format!(">= e_min_m + grid_spacing_m = {} m", a.e_min_m + h)));
+            return Err(invalid(
+                "ice.area.e_max_m",
+                a.e_max_m,
+                format!(">= e_min_m + grid_spacing_m = {} m", a.e_min_m + h),
+            ));
         }
         let nodes = ((a.n_max_m - a.n_min_m) / h + 1.0) * ((a.e_max_m - a.e_min_m) / h + 1.0);
         if nodes > 5.0e7 {
-            return Err(invalid("ice.grid_spacing_m", h, format!("a spacing giving at most 5e7 nodes (this gives {nodes:.3e})")));
+            return Err(invalid(
+                "ice.grid_spacing_m",
+                h,
+                format!("a spacing giving at most 5e7 nodes (this gives {nodes:.3e})"),
+            ));
         }
         nonneg("ice.freeboard_m", self.freeboard_m)?;
         let l = &self.level;
         nonneg("ice.level.draft_m", l.draft_m)?;
         nonneg("ice.level.roughness_std_m", l.roughness_std_m)?;
-        pos("ice.level.roughness_wavelength_min_m", l.roughness_wavelength_min_m)?;
-        if !(l.roughness_wavelength_max_m.is_finite() && l.roughness_wavelength_max_m >= l.roughness_wavelength_min_m) {
-            return Err(invalid("ice.level.roughness_wavelength_max_m", l.roughness_wavelength_max_m, ">= roughness_wavelength_min_m (m)"));
+        pos(
+            "ice.level.roughness_wavelength_min_m",
+            l.roughness_wavelength_min_m,
+        )?;
+        if !(l.roughness_wavelength_max_m.is_finite()
+            && l.roughness_wavelength_max_m >= l.roughness_wavelength_min_m)
+        {
+            return Err(invalid(
+                "ice.level.roughness_wavelength_max_m",
+                l.roughness_wavelength_max_m,
+                ">= roughness_wavelength_min_m (m)",
+            ));
         }
         if l.roughness_waves > 1000 {
-            return Err(invalid("ice.level.roughness_waves", l.roughness_waves, "0..=1000"));
+            return Err(invalid(
+                "ice.level.roughness_waves",
+                l.roughness_waves,
+                "0..=1000",
+            ));
         }
         let k = &self.keels;
         if !(k.cutoff_draft_m.is_finite() && k.cutoff_draft_m >= l.draft_m) {
-            return Err(invalid("ice.keels.cutoff_draft_m", k.cutoff_draft_m, format!(">= ice.level.draft_m = {} m", l.draft_m)));
+            return Err(invalid(
+                "ice.keels.cutoff_draft_m",
+                k.cutoff_draft_m,
+                format!(">= ice.level.draft_m = {} m", l.draft_m),
+            ));
         }
         pos("ice.keels.excess_scale_m", k.excess_scale_m)?;
         if !(k.max_draft_m.is_finite() && k.max_draft_m > k.cutoff_draft_m) {
-            return Err(invalid("ice.keels.max_draft_m", k.max_draft_m, format!("> cutoff_draft_m = {} m", k.cutoff_draft_m)));
+            return Err(invalid(
+                "ice.keels.max_draft_m",
+                k.max_draft_m,
+                format!("> cutoff_draft_m = {} m", k.cutoff_draft_m),
+            ));
         }
         pos("ice.keels.spacing_mean_m", k.spacing_mean_m)?;
         nonneg("ice.keels.spacing_log_sigma", k.spacing_log_sigma)?;
         pos("ice.keels.width_ratio", k.width_ratio)?;
         if !(k.flat_bottom_fraction.is_finite() && (0.0..1.0).contains(&k.flat_bottom_fraction)) {
-            return Err(invalid("ice.keels.flat_bottom_fraction", k.flat_bottom_fraction, "0 <= value < 1 (-)"));
+            return Err(invalid(
+                "ice.keels.flat_bottom_fraction",
+                k.flat_bottom_fraction,
+                "0 <= value < 1 (-)",
+            ));
         }
-        if !(k.orientation_spread_rad.is_finite() && (0.0..=PI / 2.0).contains(&k.orientation_spread_rad)) {
-            return Err(invalid("ice.keels.orientation_spread_rad", k.orientation_spread_rad, "0..=1.5708 rad (90 deg)"));
+        if !(k.orientation_spread_rad.is_finite()
+            && (0.0..=PI / 2.0).contains(&k.orientation_spread_rad))
+        {
+            return Err(invalid(
+                "ice.keels.orientation_spread_rad",
+                k.orientation_spread_rad,
+                "0..=1.5708 rad (90 deg)",
+            ));
         }
         if !(k.along_variation.is_finite() && (0.0..=1.0).contains(&k.along_variation)) {
-            return Err(invalid("ice.keels.along_variation", k.along_variation, "0..=1 (-)"));
+            return Err(invalid(
+                "ice.keels.along_variation",
+                k.along_variation,
+                "0..=1 (-)",
+            ));
         }
         pos("ice.keels.along_wavelength_min_m", k.along_wavelength_min_m)?;
-        if !(k.along_wavelength_max_m.is_finite() && k.along_wavelength_max_m >= k.along_wavelength_min_m) {
-            return Err(invalid("ice.keels.along_wavelength_max_m", k.along_wavelength_max_m, ">= along_wavelength_min_m (m)"));
+        if !(k.along_wavelength_max_m.is_finite()
+            && k.along_wavelength_max_m >= k.along_wavelength_min_m)
+        {
+            return Err(invalid(
+                "ice.keels.along_wavelength_max_m",
+                k.along_wavelength_max_m,
+                ">= along_wavelength_min_m (m)",
+            ));
         }
         Ok(())
     }
@@ -302,7 +356,11 @@ pub fn draw(cfg: &IceConfig) -> Result<IceDraws, IceError> {
     let alpha = rng.uniform_in(0.0, PI);
 
     let l = &cfg.level;
-    let k_waves = if l.roughness_std_m > 0.0 { l.roughness_waves } else { 0 };
+    let k_waves = if l.roughness_std_m > 0.0 {
+        l.roughness_waves
+    } else {
+        0
+    };
     let amp = if k_waves > 0 {
         l.roughness_std_m * (2.0 / f64::from(k_waves)).sqrt()
     } else {
@@ -312,7 +370,8 @@ pub fn draw(cfg: &IceConfig) -> Result<IceDraws, IceError> {
         .map(|_| RoughnessWave {
             amplitude_m: amp,
             direction_rad: rng.uniform_in(0.0, TAU),
-            wavelength_m: rng.uniform_in(l.roughness_wavelength_min_m, l.roughness_wavelength_max_m),
+            wavelength_m: rng
+                .uniform_in(l.roughness_wavelength_min_m, l.roughness_wavelength_max_m),
             phase_rad: rng.uniform_in(0.0, TAU),
         })
         .collect();
@@ -320,7 +379,8 @@ pub fn draw(cfg: &IceConfig) -> Result<IceDraws, IceError> {
     let k = &cfg.keels;
     let diag = ((a.n_max_m - a.n_min_m).powi(2) + (a.e_max_m - a.e_min_m).powi(2)).sqrt();
     // Long enough that keels at the transect ends, turned by the spread, still reach corners.
-    let half_len = 0.5 * diag / k.orientation_spread_rad.cos().max(0.5) + k.width_ratio * k.max_draft_m;
+    let half_len =
+        0.5 * diag / k.orientation_spread_rad.cos().max(0.5) + k.width_ratio * k.max_draft_m;
     let sigma = k.spacing_log_sigma;
     let mu = k.spacing_mean_m.ln() - 0.5 * sigma * sigma;
     let limit = k.max_draft_m - k.cutoff_draft_m;
@@ -384,7 +444,10 @@ fn keel_profile(cfg: &IceConfig, keel: &Keel, along: f64, lateral: f64) -> Optio
     let k = &cfg.keels;
     let level = cfg.level.draft_m;
     let relief_max = keel.draft_m - level;
-    let factor = 1.0 - k.along_variation * 0.5 * (1.0 + (TAU * along / keel.along_wavelength_m + keel.along_phase_rad).sin());
+    let factor = 1.0
+        - k.along_variation
+            * 0.5
+            * (1.0 + (TAU * along / keel.along_wavelength_m + keel.along_phase_rad).sin());
     let local_draft = level + relief_max * factor;
     let half = 0.5 * k.width_ratio * local_draft;
     if lateral >= half {
@@ -406,11 +469,31 @@ pub fn generate(cfg: &IceConfig) -> Result<GeneratedIce, IceError> {
     let h = cfg.grid_spacing_m;
     let rows = ((a.n_max_m - a.n_min_m) / h + 1e-9).floor() as usize + 1;
     let cols = ((a.e_max_m - a.e_min_m) / h + 1e-9).floor() as usize + 1;
-    let mut d = Vec::with_capacity(rows * cols);
+    // Level ice row by row: each wave sin(k_N N + k_E E + φ) advances along a row by the
+    // fixed angle k_E h, so it is rotated by angle addition instead of calling sin per node
+    // (rounding drift over a row of 10⁴ nodes stays ~1e-12 m; deterministic).
+    let mut d = vec![cfg.level.draft_m; rows * cols];
+    let steps: Vec<(f64, f64)> = draws
+        .roughness
+        .iter()
+        .map(|w| (TAU * w.direction_rad.sin() / w.wavelength_m * h).sin_cos())
+        .collect();
     for i in 0..rows {
         let n = a.n_min_m + i as f64 * h;
-        for j in 0..cols {
-            d.push(level_draft(cfg, &draws, n, a.e_min_m + j as f64 * h));
+        let row = &mut d[i * cols..(i + 1) * cols];
+        for (w, &(sd, cd)) in draws.roughness.iter().zip(&steps) {
+            let (s, c) = w.direction_rad.sin_cos();
+            let (mut sv, mut cv) =
+                (TAU * (n * c + a.e_min_m * s) / w.wavelength_m + w.phase_rad).sin_cos();
+            for x in row.iter_mut() {
+                *x += w.amplitude_m * sv;
+                let s_next = sv * cd + cv * sd;
+                cv = cv * cd - sv * sd;
+                sv = s_next;
+            }
+        }
+        for x in row.iter_mut() {
+            *x = x.max(0.0);
         }
     }
     for keel in &draws.keels {

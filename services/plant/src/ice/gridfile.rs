@@ -60,9 +60,12 @@ pub fn parse(text: &str) -> Result<IceField, IceError> {
             data_line = Some(ln);
             break;
         }
-        let (key, value) = line
-            .split_once('=')
-            .ok_or_else(|| perr(ln, format!("expected `key = value` or `data`, found `{line}`")))?;
+        let (key, value) = line.split_once('=').ok_or_else(|| {
+            perr(
+                ln,
+                format!("expected `key = value` or `data`, found `{line}`"),
+            )
+        })?;
         let (key, value) = (key.trim(), value.trim());
         let dup = || perr(ln, format!("`{key}` given twice"));
         match key {
@@ -105,8 +108,18 @@ pub fn parse(text: &str) -> Result<IceField, IceError> {
             }
         }
     }
-    let data_line = data_line.ok_or_else(|| perr(text.lines().count().max(1), "missing `data` line after the header"))?;
-    let need = |name: &str| perr(data_line, format!("header key `{name}` missing before `data`"));
+    let data_line = data_line.ok_or_else(|| {
+        perr(
+            text.lines().count().max(1),
+            "missing `data` line after the header",
+        )
+    })?;
+    let need = |name: &str| {
+        perr(
+            data_line,
+            format!("header key `{name}` missing before `data`"),
+        )
+    };
     let origin_n = origin_n.ok_or_else(|| need("origin_n_m"))?;
     let origin_e = origin_e.ok_or_else(|| need("origin_e_m"))?;
     let spacing = spacing.ok_or_else(|| need("spacing_m"))?;
@@ -114,10 +127,16 @@ pub fn parse(text: &str) -> Result<IceField, IceError> {
     let cols = cols.ok_or_else(|| need("cols"))?;
     let units = units.ok_or_else(|| need("units"))?;
     if units != "m" {
-        return Err(perr(data_line, format!("units = `{units}`: only `m` is supported")));
+        return Err(perr(
+            data_line,
+            format!("units = `{units}`: only `m` is supported"),
+        ));
     }
     if rows < 2 || cols < 2 {
-        return Err(perr(data_line, format!("rows = {rows}, cols = {cols}: expected at least 2 each")));
+        return Err(perr(
+            data_line,
+            format!("rows = {rows}, cols = {cols}: expected at least 2 each"),
+        ));
     }
 
     let mut drafts = Vec::with_capacity(rows.saturating_mul(cols).min(1 << 26));
@@ -136,18 +155,27 @@ pub fn parse(text: &str) -> Result<IceField, IceError> {
                 .parse()
                 .map_err(|_| perr(ln, format!("`{tok}` is not a number (row {row})")))?;
             if !(x.is_finite() && x >= 0.0) {
-                return Err(perr(ln, format!("draft {x} in row {row}: expected a finite value >= 0 m")));
+                return Err(perr(
+                    ln,
+                    format!("draft {x} in row {row}: expected a finite value >= 0 m"),
+                ));
             }
             drafts.push(x);
         }
         let got = drafts.len() - before;
         if got != cols {
-            return Err(perr(ln, format!("row {row} has {got} values: expected cols = {cols}")));
+            return Err(perr(
+                ln,
+                format!("row {row} has {got} values: expected cols = {cols}"),
+            ));
         }
         row += 1;
     }
     if row != rows {
-        return Err(perr(text.lines().count(), format!("{row} data rows: expected rows = {rows}")));
+        return Err(perr(
+            text.lines().count(),
+            format!("{row} data rows: expected rows = {rows}"),
+        ));
     }
     let grid = IceGrid::new(
         origin_n,
@@ -164,8 +192,14 @@ pub fn parse(text: &str) -> Result<IceField, IceError> {
 /// Write a grid (and optional freeboard) in the format above.
 pub fn write(g: &IceGrid, freeboard_m: Option<f64>) -> String {
     let mut s = String::with_capacity(g.rows() * g.cols() * 8 + 256);
-    let _ = writeln!(s, "# floe ice draft grid: drafts in metres below the waterline, positive down");
-    let _ = writeln!(s, "# row i: N = origin_n_m + i*spacing_m; column j: E = origin_e_m + j*spacing_m");
+    let _ = writeln!(
+        s,
+        "# floe ice draft grid: drafts in metres below the waterline, positive down"
+    );
+    let _ = writeln!(
+        s,
+        "# row i: N = origin_n_m + i*spacing_m; column j: E = origin_e_m + j*spacing_m"
+    );
     let _ = writeln!(s, "format = {FORMAT}");
     let _ = writeln!(s, "origin_n_m = {}", g.origin_n_m());
     let _ = writeln!(s, "origin_e_m = {}", g.origin_e_m());
@@ -221,9 +255,12 @@ fn num(ln: usize, key: &str, value: &str) -> Result<f64, IceError> {
 }
 
 fn int(ln: usize, key: &str, value: &str) -> Result<usize, IceError> {
-    value
-        .parse::<usize>()
-        .map_err(|_| perr(ln, format!("{key} = `{value}`: expected a non-negative integer")))
+    value.parse::<usize>().map_err(|_| {
+        perr(
+            ln,
+            format!("{key} = `{value}`: expected a non-negative integer"),
+        )
+    })
 }
 
 #[cfg(test)]
@@ -238,7 +275,10 @@ mod tests {
     fn parse_small_grid() {
         let f = parse(SMALL).unwrap();
         assert_eq!(f.draft_at(1.0, 12.0).unwrap(), 6.5);
-        assert_eq!(f.draft_at(0.5, 10.5).unwrap(), 0.25 * (1.0 + 2.0 + 4.0 + 5.0));
+        assert_eq!(
+            f.draft_at(0.5, 10.5).unwrap(),
+            0.25 * (1.0 + 2.0 + 4.0 + 5.0)
+        );
         assert_eq!(f.draft_at(-1.0, 10.0).unwrap(), 0.0);
         assert_eq!(f.freeboard_m(), None);
     }

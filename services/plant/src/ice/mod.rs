@@ -92,7 +92,11 @@ pub enum IceError {
     NotAGrid,
 }
 
-pub(crate) fn invalid(field: impl Into<String>, value: impl ToString, expected: impl Into<String>) -> IceError {
+pub(crate) fn invalid(
+    field: impl Into<String>,
+    value: impl ToString,
+    expected: impl Into<String>,
+) -> IceError {
     IceError::Invalid {
         field: field.into(),
         value: value.to_string(),
@@ -156,7 +160,11 @@ impl IceGrid {
                 format!("rows * cols = {} values", rows * cols),
             ));
         }
-        if let Some((k, x)) = draft_m.iter().enumerate().find(|(_, x)| !(x.is_finite() && **x >= 0.0)) {
+        if let Some((k, x)) = draft_m
+            .iter()
+            .enumerate()
+            .find(|(_, x)| !(x.is_finite() && **x >= 0.0))
+        {
             return Err(invalid(
                 format!("draft[row {}][col {}]", k / cols, k % cols),
                 x,
@@ -263,7 +271,10 @@ impl IceGrid {
             Some(c) => {
                 let [z00, z10, z01, z11] = self.corners(&c);
                 let (tx, ty) = (c.tx, c.ty);
-                Ok((1.0 - tx) * (1.0 - ty) * z00 + tx * (1.0 - ty) * z10 + (1.0 - tx) * ty * z01 + tx * ty * z11)
+                Ok((1.0 - tx) * (1.0 - ty) * z00
+                    + tx * (1.0 - ty) * z10
+                    + (1.0 - tx) * ty * z01
+                    + tx * ty * z11)
             }
             None => match self.outside {
                 OutsidePolicy::OpenWater => Ok(0.0),
@@ -446,7 +457,13 @@ impl IceField {
 
     /// Draft `distance_m` ahead of (N, E) along the horizontal heading ψ [rad]:
     /// t(N + d cos ψ, E + d sin ψ).
-    pub fn draft_ahead(&self, n_m: f64, e_m: f64, heading_rad: f64, distance_m: f64) -> Result<f64, IceError> {
+    pub fn draft_ahead(
+        &self,
+        n_m: f64,
+        e_m: f64,
+        heading_rad: f64,
+        distance_m: f64,
+    ) -> Result<f64, IceError> {
         let (s, c) = heading_rad.sin_cos();
         self.draft_at(n_m + distance_m * c, e_m + distance_m * s)
     }
@@ -464,7 +481,11 @@ impl IceField {
             return Err(invalid("spacing_m", spacing_m, "> 0 m"));
         }
         if rows < 2 || cols < 2 {
-            return Err(invalid("rows x cols", format!("{rows} x {cols}"), "at least 2 x 2"));
+            return Err(invalid(
+                "rows x cols",
+                format!("{rows} x {cols}"),
+                "at least 2 x 2",
+            ));
         }
         let mut draft_m = Vec::with_capacity(rows * cols);
         for i in 0..rows {
@@ -538,7 +559,11 @@ mod tests {
         let mut d = Vec::new();
         for i in 0..3 {
             for j in 0..4 {
-                d.push(1.0 + 0.5 * i as f64 + 0.25 * j as f64 + if (i, j) == (1, 2) { 1.0 } else { 0.0 });
+                d.push(
+                    1.0 + 0.5 * i as f64
+                        + 0.25 * j as f64
+                        + if (i, j) == (1, 2) { 1.0 } else { 0.0 },
+                );
             }
         }
         IceGrid::new(10.0, -4.0, 2.0, 3, 4, d, outside).unwrap()
@@ -583,7 +608,9 @@ mod tests {
     #[test]
     fn draft_ahead_and_mesh() {
         let f = IceField::from_grid(grid(OutsidePolicy::Error), Some(0.1)).unwrap();
-        let a = f.draft_ahead(10.0, -4.0, std::f64::consts::FRAC_PI_2, 2.0).unwrap();
+        let a = f
+            .draft_ahead(10.0, -4.0, std::f64::consts::FRAC_PI_2, 2.0)
+            .unwrap();
         assert_eq!(a, f.draft_at(10.0, -2.0).unwrap());
         let m = f.mesh(1.0).unwrap();
         assert_eq!((m.rows, m.cols), (5, 7));

@@ -1,0 +1,443 @@
+//! `floe run SCENARIO`: the whole co-simulation. By default every service is its own process
+//! over Zenoh on the loopback, started by floe itself; `--in-process` runs the same cores in
+//! one process with an identical digest. The run directory holds `report.json`,
+//! `timeseries.csv`, `events.jsonl` and `bus.log`, all written as the run goes, so a failed
+//! run keeps everything up to its last complete tick.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use floe_bus::{ClockConfig, Participant, TickSamples, TickSink};
+use floe_schemas::{decode, ControlOutput, MissionStatus, PlantTruth, SensorFrame, StateEstimate};
+
+use crate::cli::{new_session_id, BusArgs};
+use crate::launch::{free_port, spawn_command, spawn_floe, Children, Fault};
+use crate::scenario::Scenario;
+use crate::services::{self, SERVICES};
+
+/// Options of `floe run`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct RunArgs {
+    /// The scenario file (TOML).
+    pub scenario: PathBuf,
+    /// Run every service in this process (no Zenoh).
+    #[arg(long)]
+    pub in_process: bool,
+    /// Run directory (default: runs/<scenario>-<seed>-<session>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Override the scenario's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    /// SIGKILL a service when the clock reaches a tick: NAME@TICK (fault injection).
+    #[arg(long)]
+    pub kill: Vec<Fault>,
+    /// SIGSTOP a service when the clock reaches a tick: NAME@TICK.
+    #[arg(long)]
+    pub stop: Vec<Fault>,
+    #[command(flatten)]
+    pub bus: BusArgs,
+}
+
+/// Options of `floe service NAME` (one service process of a distributed run).
+#[derive(clap::Args, Clone, Debug)]
+pub struct ServiceArgs {
+    /// plant, sensors, estimator, controller or supervisor.
+    pub name: String,
+    #[arg(long)]
+    pub scenario: PathBuf,
+    #[arg(long)]
+    pub seed: Option<u64>,
+    #[command(flatten)]
+    pub bus: BusArgs,
+}
+
+fn load(path: &Path, seed: Option<u64>) -> Result<Scenario> {
+    let mut s = Scenario::load(path).map_err(|e| anyhow::anyhow!("{e}"))?;
+    if let Some(seed) = seed {
+        // A new seed draws new noise and, for a generated field, new ice.
+        s.scenario.seed = seed;
+        if let crate::scenario::IceSection::Generated(ice) = &mut s.ice {
+            ice.seed = seed;
+        }
+    }
+    Ok(s)
+}
+
+/// `floe service NAME`.
+pub fn service(a: ServiceArgs) -> Result<i32> {
+    let s = load(&a.scenario, a.seed)?;
+    let base = a.scenario.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let session = a.bus.session.clone().context("--session is required")?;
+    let mut part = services::build(&s, &base, &a.name)?;
+    let roster = services::roster(vec![]);
+    match floe_bus::run_participant(&a.bus.options(&session), &roster, &a.name, part.as_mut(), s.dt_ns()) {
+        Ok(_) => Ok(0),
+        Err(e) => {
+            eprintln!("floe: {}: {e}", a.name);
+            Ok(1)
+        }
+    }
+}
+
+/// Collects the run's products tick by tick.
+pub struct RunWriter {
+    timeseries: BufWriter<File>,
+    events: BufWriter<File>,
+    buslog: BufWriter<File>,
+    shadow: floe_supervisor::shell::SupervisorShell,
+    pub metrics: Metrics,
+    l_min: f64,
+    progress: Option<Progress>,
+    last_tick: u64,
+    dt_s: f64,
+}
+
+struct Progress {
+    started: Instant,
+    last_print: Instant,
+}
+
+/// What the summary needs, accumulated from the samples.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct Metrics {
+    pub ticks: u64,
+    pub waypoints_reached: Vec<u32>,
+    pub collisions: u64,
+    pub min_altitude_m: f64,
+    pub mean_altitude_m: f64,
+    altitude_sum: f64,
+    altitude_n: u64,
+    pub radiance_ok_share: f64,
+    radiance_ok: u64,
+    radiance_n: u64,
+    pub energy_j: f64,
+    pub final_drift_m: f64,
+    pub max_drift_m: f64,
+    pub mpc_fallbacks: u64,
+    pub phase: String,
+    pub abort_reason: String,
+}
+
+const TS_HEADER: &str = "tick,t_s,north_m,east_m,depth_m,roll_rad,pitch_rad,yaw_rad,u_mps,v_mps,w_mps,p_radps,q_radps,r_radps,\
+est_north_m,est_east_m,est_depth_m,est_roll_rad,est_pitch_rad,est_yaw_rad,est_u_mps,est_v_mps,est_w_mps,est_p_radps,est_q_radps,est_r_radps,\
+ice_draft_m,altitude_m,uhi_altitude_m,radiance,radiance_sun,radiance_lamp,desired_altitude_m,desired_depth_m,desired_heading_rad,desired_pitch_rad,\
+shaft_rev_s,delta_s_rad,delta_r_rad,cmd_shaft_rev_s,cmd_delta_s_rad,cmd_delta_r_rad,controller_mode,active_waypoint,cross_track_m,\
+mpc_status,mpc_u_mps,mpc_altitude_m,mpc_pitch_rad,mpc_desired_altitude_m,mpc_first_move_q_radps,phase,energy_j";
+
+fn f(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x}")
+    } else {
+        String::new()
+    }
+}
+
+impl RunWriter {
+    pub fn create(dir: &Path, s: &Scenario, progress: bool) -> Result<RunWriter> {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let open = |n: &str| -> Result<BufWriter<File>> {
+            Ok(BufWriter::new(File::create(dir.join(n)).with_context(|| format!("creating {n}"))?))
+        };
+        let mut timeseries = open("timeseries.csv")?;
+        writeln!(timeseries, "{TS_HEADER}")?;
+        let mut buslog = open("bus.log")?;
+        buslog.write_all(b"FLOEBUS1")?;
+        Ok(RunWriter {
+            timeseries,
+            events: open("events.jsonl")?,
+            buslog,
+            shadow: services::supervisor(s)?,
+            metrics: Metrics { min_altitude_m: f64::INFINITY, ..Default::default() },
+            l_min: s.supervisor.radiance.l_min_w_m2_sr_nm,
+            progress: progress.then(|| Progress { started: Instant::now(), last_print: Instant::now() }),
+            last_tick: s.last_tick(),
+            dt_s: s.scenario.dt_s,
+        })
+    }
+
+    fn event(&mut self, tick: u64, source: &str, e: &floe_schemas::EventRecord) {
+        let mut v = serde_json::to_value(e).unwrap_or_default();
+        if let Some(o) = v.as_object_mut() {
+            o.insert("tick".into(), tick.into());
+            o.insert("source".into(), source.into());
+        }
+        let _ = writeln!(self.events, "{v}");
+    }
+
+    /// Flushes every file (called each tick by the sink and at the end).
+    pub fn flush(&mut self) {
+        let _ = self.timeseries.flush();
+        let _ = self.events.flush();
+        let _ = self.buslog.flush();
+    }
+
+    fn row(&mut self, tick: u64, t: &PlantTruth, fr: &SensorFrame, e: &StateEstimate, c: &ControlOutput, m: &MissionStatus) {
+        let uhi = fr.uhi.as_ref();
+        let mpc = c.mpc.as_ref();
+        let mut cols: Vec<String> = vec![tick.to_string(), f(t.t_s)];
+        cols.extend(t.eta.iter().chain(t.nu.iter()).map(|x| f(*x)));
+        cols.extend(e.eta.iter().chain(e.nu.iter()).map(|x| f(*x)));
+        cols.push(f(t.ice_draft_m));
+        cols.push(f(t.altitude_m));
+        cols.push(uhi.map(|u| f(u.altitude_m)).unwrap_or_default());
+        cols.push(uhi.map(|u| f(u.radiance)).unwrap_or_default());
+        cols.push(uhi.map(|u| f(u.sun_term)).unwrap_or_default());
+        cols.push(uhi.map(|u| f(u.lamp_term)).unwrap_or_default());
+        cols.extend([c.desired_altitude_m, c.desired_depth_m, c.desired_heading_rad, c.desired_pitch_rad].map(f));
+        cols.extend(t.actuators.iter().chain(c.command.iter()).map(|x| f(*x)));
+        cols.push(c.mode.name().to_string());
+        cols.push(c.active_waypoint.to_string());
+        cols.push(f(c.cross_track_m));
+        cols.push(mpc.map(|m| m.status.name().to_string()).unwrap_or_default());
+        for i in 0..4 {
+            cols.push(mpc.map(|m| f(m.inputs[i])).unwrap_or_default());
+        }
+        cols.push(mpc.map(|m| f(m.first_move_q_radps)).unwrap_or_default());
+        cols.push(m.phase.name().to_string());
+        cols.push(f(t.energy_total_j));
+        let _ = writeln!(self.timeseries, "{}", cols.join(","));
+    }
+
+    fn absorb(&mut self, tick: u64, samples: &TickSamples) -> Result<()> {
+        for (key, s) in samples {
+            let _ = self.buslog.write_all(&tick.to_le_bytes());
+            for part in [key.as_bytes(), s.encoding.as_bytes(), &s.payload] {
+                let _ = self.buslog.write_all(&(part.len() as u64).to_le_bytes());
+                let _ = self.buslog.write_all(part);
+            }
+        }
+        let get = |k: &str| samples.get(k).map(|s| s.payload.as_slice()).context(format!("tick {tick}: no {k}"));
+        let t: PlantTruth = decode(get("plant/truth")?, "PlantTruth")?;
+        let fr: SensorFrame = decode(get("sensors/measurements")?, "SensorFrame")?;
+        let e: StateEstimate = decode(get("estimator/estimate")?, "StateEstimate")?;
+        let c: ControlOutput = decode(get("controller/command")?, "ControlOutput")?;
+        let m: MissionStatus = decode(get("supervisor/mission")?, "MissionStatus")?;
+        let _ = self.shadow.step_samples(tick, &t, &fr, &e, &c);
+        self.row(tick, &t, &fr, &e, &c, &m);
+        for ev in &c.events {
+            if ev.kind == "waypoint_reached" {
+                if let Some(v) = ev.values.iter().find(|v| v.name == "waypoint") {
+                    self.metrics.waypoints_reached.push(v.value as u32);
+                }
+            }
+            self.event(tick, "controller", ev);
+        }
+        for ev in &m.events {
+            self.event(tick, "supervisor", ev);
+        }
+        for col in &t.collisions {
+            self.metrics.collisions += 1;
+            let ev = floe_schemas::EventRecord {
+                t_s: col.t_s,
+                kind: "collision".into(),
+                severity: floe_schemas::Severity::Error,
+                message: format!(
+                    "hull hit the ice at {:.2} s: speed {:.2} m/s, impact angle {:.1}°, draft {:.2} m",
+                    col.t_s,
+                    col.speed_mps,
+                    col.impact_angle_rad.to_degrees(),
+                    col.draft_m
+                ),
+                position_ned_m: Some(col.position_ned_m),
+                values: vec![],
+            };
+            self.event(tick, "plant", &ev);
+        }
+        let mm = &mut self.metrics;
+        mm.ticks = tick + 1;
+        if t.altitude_m.is_finite() && t.ice_draft_m > 0.0 {
+            mm.min_altitude_m = mm.min_altitude_m.min(t.altitude_m);
+            mm.altitude_sum += t.altitude_m;
+            mm.altitude_n += 1;
+            mm.mean_altitude_m = mm.altitude_sum / mm.altitude_n as f64;
+        }
+        if let (Some(u), floe_schemas::MissionPhase::Survey) = (&fr.uhi, m.phase) {
+            mm.radiance_n += 1;
+            if u.radiance >= self.l_min {
+                mm.radiance_ok += 1;
+            }
+            mm.radiance_ok_share = mm.radiance_ok as f64 / mm.radiance_n as f64;
+        }
+        mm.energy_j = t.energy_total_j;
+        let drift = ((e.eta[0] - t.eta[0]).powi(2) + (e.eta[1] - t.eta[1]).powi(2)).sqrt();
+        mm.final_drift_m = drift;
+        mm.max_drift_m = mm.max_drift_m.max(drift);
+        if let Some(mp) = &c.mpc {
+            mm.mpc_fallbacks = mp.fallbacks_total;
+        }
+        mm.phase = m.phase.name().to_string();
+        mm.abort_reason = m.abort_reason.name().to_string();
+        Ok(())
+    }
+
+    /// The shadow supervisor's mission metrics.
+    pub fn mission_metrics(&self) -> serde_json::Value {
+        serde_json::to_value(self.shadow.metrics()).unwrap_or_default()
+    }
+}
+
+impl TickSink for RunWriter {
+    fn on_tick(&mut self, tick: u64, _sim_time_ns: u64, samples: &TickSamples) {
+        if let Err(e) = self.absorb(tick, samples) {
+            eprintln!("floe: recording tick {tick}: {e:#}");
+        }
+        self.flush();
+        if let Some(p) = &mut self.progress {
+            if p.last_print.elapsed().as_secs_f64() > 0.25 || tick == self.last_tick {
+                p.last_print = Instant::now();
+                let sim = tick as f64 * self.dt_s;
+                let rtf = sim / p.started.elapsed().as_secs_f64().max(1e-9);
+                let frac = tick as f64 / self.last_tick.max(1) as f64;
+                let n = (frac * 30.0) as usize;
+                eprint!("\r[{}{}] {:7.1} s / {:.0} s  {:7.0}× real time ", "#".repeat(n), ".".repeat(30 - n.min(30)), sim, self.last_tick as f64 * self.dt_s, rtf);
+                if tick == self.last_tick {
+                    eprintln!();
+                }
+            }
+        }
+    }
+}
+
+/// `floe run`.
+pub fn run(a: RunArgs) -> Result<i32> {
+    let s = load(&a.scenario, a.seed)?;
+    let base = a.scenario.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let session = a.bus.session.clone().unwrap_or_else(new_session_id);
+    let dir = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!("{}-{}-{}", s.scenario.name, s.scenario.seed, &session[..8.min(session.len())]))
+    });
+    let mut writer = RunWriter::create(&dir, &s, !a.quiet)?;
+    let roster = services::roster(vec![]);
+    let t0 = Instant::now();
+    let result = if a.in_process {
+        let mut parts: Vec<Box<dyn Participant>> =
+            SERVICES.iter().map(|n| services::build(&s, &base, n)).collect::<Result<_>>()?;
+        floe_bus::run_in_process(&roster, &mut parts, s.last_tick(), s.dt_ns(), &mut writer)
+    } else {
+        let mut bus = a.bus.clone();
+        if bus.zenoh_config.is_none() && bus.listen.is_empty() {
+            bus.listen = vec![format!("tcp/127.0.0.1:{}", free_port()?)];
+        }
+        let mut procs = Vec::new();
+        for name in SERVICES {
+            let o = s.participants.get(name).cloned().unwrap_or_default();
+            if o.external {
+                continue;
+            }
+            let mut args = vec!["--session".to_string(), session.clone()];
+            args.extend(["--join-timeout".into(), bus.join_timeout.to_string()]);
+            args.extend(["--tick-timeout".into(), bus.tick_timeout.to_string()]);
+            if let Some(z) = &bus.zenoh_config {
+                args.extend(["--zenoh-config".into(), z.display().to_string()]);
+            } else {
+                for c in &bus.listen {
+                    args.extend(["--connect".into(), c.clone()]);
+                }
+            }
+            let proc = match &o.command {
+                Some(cmd) => {
+                    let mut extra = vec!["--name".to_string(), name.to_string()];
+                    extra.extend(["--scenario".into(), a.scenario.display().to_string()]);
+                    extra.extend(args);
+                    spawn_command(name, cmd, &extra)
+                }
+                None => {
+                    let mut full = vec!["service".to_string(), name.to_string()];
+                    full.extend(["--scenario".into(), a.scenario.display().to_string()]);
+                    if let Some(seed) = a.seed {
+                        full.extend(["--seed".into(), seed.to_string()]);
+                    }
+                    full.extend(args);
+                    spawn_floe(name, &full)
+                }
+            }
+            .with_context(|| format!("starting {name}"))?;
+            procs.push(proc);
+        }
+        let faults: Vec<Fault> =
+            a.kill.iter().cloned().chain(a.stop.iter().cloned().map(|f| Fault { kill: false, ..f })).collect();
+        let mut children = Children::new(procs, faults);
+        let cfg = ClockConfig { last_tick: s.last_tick(), dt_ns: s.dt_ns(), window: 8 };
+        let r = floe_bus::run_clock(&bus.options(&session), &roster, &cfg, &mut writer, &mut children);
+        children.reap(std::time::Duration::from_secs(if r.is_ok() { 5 } else { 1 }));
+        r
+    };
+    writer.flush();
+    let wall = t0.elapsed().as_secs_f64();
+    let (summary, error) = match result {
+        Ok(s) => (s, None),
+        Err((e, s)) => (s, Some(e)),
+    };
+    let m = &writer.metrics;
+    let outcome = match (&error, m.phase.as_str()) {
+        (Some(e), _) => match e.participant() {
+            Some(p) => format!("aborted: loss of contact with {p}: {e}"),
+            None => format!("failed: {e}"),
+        },
+        (None, "Abort") => format!("aborted: {}", m.abort_reason),
+        (None, _) => "completed".to_string(),
+    };
+    let sim_s = m.ticks as f64 * s.scenario.dt_s;
+    let report = serde_json::json!({
+        "scenario": s.scenario.name,
+        "scenario_file": a.scenario.display().to_string(),
+        "seed": s.scenario.seed,
+        "transport": if a.in_process { "in-process" } else { "zenoh" },
+        "outcome": outcome,
+        "error": error.as_ref().map(|e| e.to_string()),
+        "digest": summary.digest,
+        "ticks": m.ticks,
+        "samples": summary.samples,
+        "sim_time_s": sim_s,
+        "wall_time_s": wall,
+        "real_time_factor": sim_s / wall.max(1e-9),
+        "rejected_samples": summary.rejections,
+        "waypoints_reached": m.waypoints_reached,
+        "waypoints_total": s.controller.los.waypoints_ne_m.len(),
+        "collisions": m.collisions,
+        "min_altitude_m": if m.min_altitude_m.is_finite() { Some(m.min_altitude_m) } else { None },
+        "mean_altitude_m": m.mean_altitude_m,
+        "radiance_ok_share": m.radiance_ok_share,
+        "energy_wh": m.energy_j / 3600.0,
+        "final_drift_m": m.final_drift_m,
+        "max_drift_m": m.max_drift_m,
+        "mpc_fallbacks": m.mpc_fallbacks,
+        "final_phase": m.phase,
+        "abort_reason": m.abort_reason,
+        "mission": writer.mission_metrics(),
+    });
+    std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
+    println!("run       {}", dir.display());
+    println!("outcome   {outcome}");
+    println!("digest    {}", summary.digest);
+    println!(
+        "mission   {:.0} s sim in {:.2} s wall ({:.0}× real time), {} / {} waypoints, {} collisions",
+        sim_s,
+        wall,
+        sim_s / wall.max(1e-9),
+        m.waypoints_reached.len(),
+        s.controller.los.waypoints_ne_m.len(),
+        m.collisions
+    );
+    println!(
+        "altitude  min {:.2} m, mean {:.2} m; radiance ≥ L_min {:.0} % of survey; energy {:.1} Wh; drift {:.2} m; MPC fallbacks {}",
+        if m.min_altitude_m.is_finite() { m.min_altitude_m } else { f64::NAN },
+        m.mean_altitude_m,
+        100.0 * m.radiance_ok_share,
+        m.energy_j / 3600.0,
+        m.final_drift_m,
+        m.mpc_fallbacks
+    );
+    if outcome != "completed" {
+        eprintln!("floe: {outcome}");
+        return Ok(1);
+    }
+    Ok(0)
+}
