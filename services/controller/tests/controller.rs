@@ -278,10 +278,16 @@ fn abort_and_return() {
         target_depth_m: Some(30.0),
         return_waypoints_ne_m: vec![],
     };
-    let o = c.step(0, &i).unwrap();
+    let survey = inputs(estimate(225.0, 100.0, 10.0, 0.0, 1.2), None, Some(4.0));
+    assert!(
+        c.step(0, &survey).unwrap().events.is_empty(),
+        "no event for the first phase"
+    );
+    let o = c.step(1, &i).unwrap();
     assert!(o.events.iter().any(|e| matches!(
         e,
         ControllerEvent::PhaseChanged {
+            from: MissionPhase::Survey,
             to: MissionPhase::Abort,
             ..
         }

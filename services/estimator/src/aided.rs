@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 pub enum BiasModel {
     /// `ḃ = w_b`.
     RandomWalk,
-    /// `ḃ = −b/τ + w_b`, correlation time `tau_s` [s].
+    /// `ḃ = −b/τ + w_b`, correlation time `tau_s` \[s\].
     GaussMarkov { tau_s: f64 },
 }
 

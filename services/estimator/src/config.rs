@@ -54,9 +54,9 @@ pub enum AccelModel {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MeasurementNoise {
-    /// Pressure-gauge depth σ [m].
+    /// Pressure-gauge depth σ \[m\].
     pub depth_sigma_m: f64,
-    /// Magnetic-compass heading σ [rad].
+    /// Magnetic-compass heading σ \[rad\].
     pub heading_sigma_rad: f64,
     /// DVL velocity σ per axis [m/s].
     pub dvl_sigma_mps: f64,
@@ -96,7 +96,7 @@ pub struct EstimatorConfig {
     /// "Compensation for magnetic compass declination"). False reproduces the constant
     /// heading bias of thesis Fig. 4.2.
     pub compensate_declination: bool,
-    /// Magnetic declination `D` [rad], east positive: the compass measures `ψ_m = ψ − D`.
+    /// Magnetic declination `D` \[rad\], east positive: the compass measures `ψ_m = ψ − D`.
     /// Resolved by the caller from a geomagnetic model at the mission's position and date.
     pub declination_rad: f64,
     /// Error added to the initial state `[N, E, D, φ, θ, ψ, u, v, w]` [m, rad, m/s]; `None`

@@ -2,7 +2,7 @@
 //! "Linearization", and Table 2.1).
 //!
 //! For `ẋ = A x + B u + G w` with `w` white of power spectral density `Q_c`, held over a step
-//! `h` [s]:
+//! `h` \[s\]:
 //!
 //! * `Φ = e^{A h}`, `Δ = ∫₀ʰ e^{A s} ds B`, `Γ = ∫₀ʰ e^{A s} ds G` (the matrices of eq. 2.20),
 //!   all read off the matrix exponential of the augmented matrix `[[A, B], [0, 0]] h`;

@@ -89,7 +89,7 @@ pub struct Model {
 pub struct Filter<const N: usize> {
     pub x: SVector<f64, N>,
     pub p: SMatrix<f64, N, N>,
-    /// Time of the estimate [s].
+    /// Time of the estimate \[s\].
     pub t_s: f64,
     /// The latest IMU sample (time, input), held or interpolated over the next step.
     pub last_imu: Option<(f64, ImuInput)>,
@@ -249,7 +249,7 @@ impl<const N: usize> Filter<N> {
         q
     }
 
-    /// Propagates the estimate and covariance by `h` [s] with the (midpoint) input `u`.
+    /// Propagates the estimate and covariance by `h` \[s\] with the (midpoint) input `u`.
     pub fn propagate(&mut self, tick: u64, h: f64, u: &ImuInput) -> Result<(), EstimatorError> {
         let trig0 = self.trig_checked(tick, &self.x)?;
         let k1 = self.f(&self.x, u, &trig0);
@@ -336,7 +336,7 @@ impl<const N: usize> Filter<N> {
         Ok(())
     }
 
-    /// The attitude `Θ̂` [rad].
+    /// The attitude `Θ̂` \[rad\].
     pub fn theta(&self) -> Vector3<f64> {
         v3(&self.x, THETA_IDX)
     }
@@ -355,4 +355,94 @@ impl<const N: usize> Filter<N> {
 /// that assemble their own `P`).
 pub fn is_spd<const N: usize>(p: &SMatrix<f64, N, N>) -> bool {
     p.iter().all(|v| v.is_finite()) && p == &p.transpose() && Cholesky::new(*p).is_some()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::discretise;
+
+    fn model(lin: Linearisation) -> Model {
+        Model {
+            accel: AccelModel::BodyLinear,
+            linearisation: lin,
+            g: 9.81,
+            q_nav: [1e-3; 9],
+            q_gyro: 1e-8,
+            q_accel: 1e-6,
+            bias: None,
+        }
+    }
+
+    /// The module documentation's identity: for the thesis model the midpoint step equals
+    /// `Φ x̂ + Δ u` with `Φ`, `Δ` the exact discretisation (expm of the augmented matrix) of
+    /// eq. 3.7 frozen at the midpoint attitude `Θ̂ + (h/2) T(Θ̂) ω`. Tolerance: round-off.
+    #[test]
+    fn midpoint_step_is_the_exact_discretisation_frozen_at_the_midpoint() {
+        let x0 = SVector::<f64, 9>::from_column_slice(&[
+            225.0, 50.0, 15.0, 0.05, -0.1, 1.5, 1.3, 0.05, -0.02,
+        ]);
+        let u = ImuInput {
+            gyro: Vector3::new(0.01, -0.03, 0.02),
+            accel: Vector3::new(0.02, -0.01, 0.005),
+        };
+        let h = 0.01;
+        let mut f =
+            Filter::<9>::new(x0, SMatrix::identity(), 0.0, model(Linearisation::Frozen)).unwrap();
+        f.propagate(0, h, &u).unwrap();
+        let trig0 = EulerTrig::new(&v3(&x0, THETA_IDX));
+        let theta_mid = v3(&x0, THETA_IDX) + trig0.t() * u.gyro * (0.5 * h);
+        let tm = EulerTrig::new(&theta_mid);
+        let mut a = SMatrix::<f64, 9, 9>::zeros();
+        a.fixed_view_mut::<3, 3>(P_IDX, V_IDX).copy_from(&tm.r());
+        let mut b = SMatrix::<f64, 9, 6>::zeros();
+        b.fixed_view_mut::<3, 3>(THETA_IDX, 0).copy_from(&tm.t());
+        b.fixed_view_mut::<3, 3>(V_IDX, 3)
+            .copy_from(&Matrix3::identity());
+        let (phi, delta) = discretise::augmented::<9, 6, 15>(&a, &b, h);
+        let mut uv = SVector::<f64, 6>::zeros();
+        uv.fixed_rows_mut::<3>(0).copy_from(&u.gyro);
+        uv.fixed_rows_mut::<3>(3).copy_from(&u.accel);
+        let want = phi * x0 + delta * uv;
+        assert!((f.x - want).amax() < 1e-12, "{}", (f.x - want).amax());
+        // The same with the closed form Δ u = Γ (B u).
+        let d = discretise::closed_form_nilpotent(&a, &SMatrix::zeros(), h);
+        let want2 = d.phi * x0 + discretise::closed_form_input(&d, &(b * uv));
+        assert!((f.x - want2).amax() < 1e-12);
+    }
+
+    /// Joseph-form update of a scalar measurement: with the optimal gain it equals the short
+    /// form `(I − K H) P̄`, keeps `P` symmetric, and the NIS is `ν² / (P_ii + r)`.
+    #[test]
+    fn joseph_update_matches_the_short_form() {
+        let l = SMatrix::<f64, 9, 9>::from_fn(|i, j| {
+            if j <= i {
+                0.1 + 0.01 * (i + j) as f64
+            } else {
+                0.0
+            }
+        });
+        let p0 = l * l.transpose() + SMatrix::identity() * 0.01;
+        let mut f =
+            Filter::<9>::new(SVector::zeros(), p0, 0.0, model(Linearisation::Jacobian)).unwrap();
+        let (nu, r) = (0.3, 0.05);
+        let nis = f
+            .update(
+                0,
+                Stage::DepthUpdate,
+                [2],
+                SVector::<f64, 1>::new(nu),
+                SVector::<f64, 1>::new(r),
+            )
+            .unwrap();
+        let k = p0.column(2) / (p0[(2, 2)] + r);
+        let mut ikh = SMatrix::<f64, 9, 9>::identity();
+        let mut c = ikh.column_mut(2);
+        c -= &k;
+        let short = ikh * p0;
+        assert!((f.p - short).amax() < 1e-14);
+        assert_eq!(f.p, f.p.transpose());
+        assert!((nis - nu * nu / (p0[(2, 2)] + r)).abs() < 1e-14);
+        assert!((f.x - k * nu).amax() < 1e-15);
+    }
 }

@@ -1,8 +1,8 @@
 //! Kinematics of the navigation model: the rotation `R(Θ)` and the Euler-rate matrix `T(Θ)`
-//! (thesis section 2.5.1, eq. 2.25–2.29, from Fossen [10]), their partial derivatives with
+//! (thesis section 2.5.1, eq. 2.25–2.29, from Fossen \[10\]), their partial derivatives with
 //! respect to the Euler angles (the blocks of the EKF Jacobian), and angle wrapping.
 //!
-//! Inputs: Euler angles `Θ = [φ, θ, ψ]` [rad] (ZYX convention, roll, pitch nose-up, yaw),
+//! Inputs: Euler angles `Θ = [φ, θ, ψ]` \[rad\] (ZYX convention, roll, pitch nose-up, yaw),
 //! body-frame vectors (velocity `v` [m/s], angular rate `ω` [rad/s]), gravity `g` [m/s²].
 //! Outputs: 3×3 matrices. Frames: NED earth frame {n}, body frame {b} (x forward, y starboard,
 //! z down). `R(Θ) = R_b^n`, so `ṗ^n = R(Θ) v^b` (eq. 2.27) and `Θ̇ = T(Θ) ω^b` (eq. 2.28).
@@ -10,7 +10,7 @@
 use nalgebra::{Matrix3, Vector3};
 use std::f64::consts::PI;
 
-/// Wraps an angle to `(−π, π]` [rad].
+/// Wraps an angle to `(−π, π]` \[rad\].
 #[inline]
 pub fn wrap_angle(a: f64) -> f64 {
     // π − ((π − a) mod 2π) lies in (−π, π]: a = π maps to π, a = −π maps to π.
@@ -35,7 +35,7 @@ pub struct EulerTrig {
 }
 
 impl EulerTrig {
-    /// Evaluates the trigonometric functions at `Θ = [φ, θ, ψ]` [rad].
+    /// Evaluates the trigonometric functions at `Θ = [φ, θ, ψ]` \[rad\].
     #[inline]
     pub fn new(theta: &Vector3<f64>) -> Self {
         let (sphi, cphi) = theta.x.sin_cos();

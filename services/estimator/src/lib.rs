@@ -3,14 +3,14 @@
 //! The sensor-based EKF of the thesis, section 3.2.4 ("Extended Kalman filter
 //! implementation"), and an aided variant beyond it (Fig. 4.27).
 //!
-//! * **State** `x = [p, Θ, v]`: NED position `p = [N, E, D]` [m], Euler angles
-//!   `Θ = [φ, θ, ψ]` [rad] (ZYX), body velocity `v = [u, v, w]` [m/s] (eq. 3.7). Aided mode
+//! * **State** `x = [p, Θ, v]`: NED position `p = [N, E, D]` \[m\], Euler angles
+//!   `Θ = [φ, θ, ψ]` \[rad\] (ZYX), body velocity `v = [u, v, w]` [m/s] (eq. 3.7). Aided mode
 //!   appends the gyro and accelerometer biases `b_g` [rad/s], `b_a` [m/s²] ([`aided`]).
 //! * **Inputs** (per tick, [`EstimatorInputs`]): the IMU samples of the tick (gyro `ω`
 //!   [rad/s] and accelerometer `a` [m/s²], body frame, 100 Hz, batched 4 per 0.04 s tick) are
-//!   the *inputs* of the model (`ṗ = R(Θ) v`, `Θ̇ = T(Θ) ω`, `v̇ = a`); depth [m], magnetic
-//!   heading [rad] and DVL body velocity [m/s] are the measurements of eq. 3.9; USBL/GPS
-//!   position fixes [m] are measurements in aided mode.
+//!   the *inputs* of the model (`ṗ = R(Θ) v`, `Θ̇ = T(Θ) ω`, `v̇ = a`); depth \[m\], magnetic
+//!   heading \[rad\] and DVL body velocity [m/s] are the measurements of eq. 3.9; USBL/GPS
+//!   position fixes \[m\] are measurements in aided mode.
 //! * **Multi-rate**: every sample carries its own time. Within a step the filter predicts to
 //!   each IMU sample and applies each measurement at its own time, all in time order (an IMU
 //!   sample before a measurement at the same time); over a step the IMU input is linearly
@@ -22,6 +22,24 @@
 //!   Padé expm as the reference, scaled series otherwise), [`ekf`] (Table 2.1 with Joseph
 //!   form, symmetrisation and Cholesky checks), [`kinematics`] (eq. 2.25–2.29 and Jacobian
 //!   blocks). Fixed-size `nalgebra` matrices, no heap allocation per predict or update.
+//!
+//! ## Choices and deviations from the thesis
+//!
+//! * **Initial state**: the given (true) initial state plus the optional
+//!   [`EstimatorConfig::initial_error`]; the thesis starts the filter at waypoint 1 while the
+//!   vehicle starts at N = 225, E = 50 (an unmodelled initial error).
+//! * **Q** (`10⁻³ I`) is read as a continuous-time PSD and discretised by Van Loan (Table 2.1's
+//!   `Γ Q Γᵀ` would scale it by `h²`); an optional IMU white-noise term maps gyro and
+//!   accelerometer noise through `B(Θ)`.
+//! * **Linearisation**: [`Linearisation::Frozen`] (default, the thesis: `R(Θ̂)`, `T(Θ̂)` held,
+//!   `A² = 0`, closed form) or [`Linearisation::Jacobian`] (full EKF Jacobian, not nilpotent;
+//!   needed for a statistically consistent filter). State propagation is the midpoint rule,
+//!   i.e. eq. 3.7 frozen at the midpoint attitude rather than at `Θ̂` (second instead of
+//!   first order).
+//! * **Position fixes** are fused only in aided mode; the thesis filter counts and ignores
+//!   them. Aided mode with the frozen linearisation and the specific-force accelerometer is
+//!   rejected by validation (it diverges).
+//! * **Output rates** `p, q, r` are the latest gyro sample, minus `b̂_g` in aided mode.
 //!
 //! **Architecture invariant:** this crate knows nothing about the bus; the optional `shell`
 //! feature is the only part that does. It depends on no other service crate: its input types
@@ -46,7 +64,7 @@ use serde::{Deserialize, Serialize};
 /// One IMU sample (body frame).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ImuSample {
-    /// Sample time [s].
+    /// Sample time \[s\].
     pub t_s: f64,
     /// Angular rate `[p, q, r]` [rad/s].
     pub gyro_radps: [f64; 3],
@@ -57,7 +75,7 @@ pub struct ImuSample {
 /// A time-stamped measurement.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Timed<T> {
-    /// Sample time [s].
+    /// Sample time \[s\].
     pub t_s: f64,
     pub value: T,
 }
@@ -65,11 +83,11 @@ pub struct Timed<T> {
 /// A USBL or GPS position fix.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PositionFix {
-    /// Sample time [s].
+    /// Sample time \[s\].
     pub t_s: f64,
-    /// Position `[N, E, D]` [m].
+    /// Position `[N, E, D]` \[m\].
     pub ned_m: [f64; 3],
-    /// Standard deviation of each component [m] (> 0).
+    /// Standard deviation of each component \[m\] (> 0).
     pub sigma_m: [f64; 3],
 }
 
@@ -78,9 +96,9 @@ pub struct PositionFix {
 pub struct EstimatorInputs {
     /// IMU samples of the tick, strictly increasing in time.
     pub imu: Vec<ImuSample>,
-    /// Pressure-gauge depth [m].
+    /// Pressure-gauge depth \[m\].
     pub depth: Option<Timed<f64>>,
-    /// Magnetic-compass heading `ψ_m = ψ − D` [rad] (any 2π branch).
+    /// Magnetic-compass heading `ψ_m = ψ − D` \[rad\] (any 2π branch).
     pub heading: Option<Timed<f64>>,
     /// DVL velocity `[u, v, w]` [m/s], body frame.
     pub dvl: Option<Timed<[f64; 3]>>,
@@ -92,7 +110,7 @@ pub struct EstimatorInputs {
 /// waypoint 1); [`EstimatorConfig::initial_error`] is added to it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct InitialEstimate {
-    /// Time of the initial state [s].
+    /// Time of the initial state \[s\].
     pub t_s: f64,
     /// `η₀ = [N, E, D, φ, θ, ψ]` [m, rad].
     pub eta: [f64; 6],
@@ -114,7 +132,7 @@ pub enum MeasurementKind {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct UpdateReport {
     pub kind: MeasurementKind,
-    /// Measurement time [s].
+    /// Measurement time \[s\].
     pub t_s: f64,
     /// Degrees of freedom (1 or 3).
     pub dof: u8,
@@ -128,7 +146,7 @@ pub struct UpdateReport {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Estimate {
     pub tick: u64,
-    /// Time of the estimate [s] (the latest sample processed).
+    /// Time of the estimate \[s\] (the latest sample processed).
     pub t_s: f64,
     /// `η̂ = [N, E, D, φ, θ, ψ]` [m, rad], angles in `(−π, π]`.
     pub eta: [f64; 6],
@@ -175,7 +193,7 @@ macro_rules! with_filter_ref {
     };
 }
 
-/// A time difference below this is "the same time" [s] (far below any sample period, far
+/// A time difference below this is "the same time" \[s\] (far below any sample period, far
 /// above the round-off of `tick · Δt`).
 const TIME_EPS_S: f64 = 1e-9;
 
@@ -485,7 +503,7 @@ impl Estimator {
         self.depth_update(tick, m, None)
     }
 
-    /// Compass update with the magnetic heading `m.value` [rad].
+    /// Compass update with the magnetic heading `m.value` \[rad\].
     pub fn update_heading(
         &mut self,
         tick: u64,
@@ -515,7 +533,7 @@ impl Estimator {
         self.fix_update(tick, m, None)
     }
 
-    /// Time of the estimate [s].
+    /// Time of the estimate \[s\].
     pub fn time_s(&self) -> f64 {
         with_filter_ref!(self, f => f.t_s)
     }

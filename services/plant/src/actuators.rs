@@ -31,9 +31,9 @@ use crate::vehicle::VehicleModel;
 pub struct ActuatorCommand {
     /// Propeller shaft speed n [rev/s].
     pub shaft_rev_s: f64,
-    /// Stern-fin (elevator) angle δ_s [rad]; positive = nose down.
+    /// Stern-fin (elevator) angle δ_s \[rad\]; positive = nose down.
     pub delta_s_rad: f64,
-    /// Rudder angle δ_r [rad]; positive = turn to port.
+    /// Rudder angle δ_r \[rad\]; positive = turn to port.
     pub delta_r_rad: f64,
 }
 
@@ -43,9 +43,9 @@ pub struct ActuatorCommand {
 pub struct ActuatorState {
     /// Applied shaft speed n [rev/s].
     pub shaft_rev_s: f64,
-    /// Applied stern-fin angle δ_s [rad].
+    /// Applied stern-fin angle δ_s \[rad\].
     pub delta_s_rad: f64,
-    /// Applied rudder angle δ_r [rad].
+    /// Applied rudder angle δ_r \[rad\].
     pub delta_r_rad: f64,
 }
 
@@ -84,7 +84,7 @@ fn move_towards(x: f64, target: f64, lag_s: Option<f64>, rate_max: Option<f64>, 
     }
 }
 
-/// Advance the applied actuator values over one sub-step of length `h` [s] towards the
+/// Advance the applied actuator values over one sub-step of length `h` \[s\] towards the
 /// saturated command: saturation, then first-order lag (if configured, exact discretisation
 /// x += (1 − e^{−h/T})(target − x)), then rate limit. Returns the new state (held constant over
 /// the sub-step) and the saturation flags of the command.
@@ -131,7 +131,7 @@ pub fn advance(
     (next, flags)
 }
 
-/// Propeller thrust X_p = K_T ρ D⁴ n|n| [N], eq. 2.33.
+/// Propeller thrust X_p = K_T ρ D⁴ n|n| \[N\], eq. 2.33.
 pub fn thrust_n(model: &VehicleModel, shaft_rev_s: f64) -> f64 {
     model.thrust_coeff * shaft_rev_s * shaft_rev_s.abs()
 }
@@ -163,7 +163,7 @@ pub fn tau(model: &VehicleModel, act: &ActuatorState, nu_r: &Vector6<f64>) -> Ve
     )
 }
 
-/// Electrical propulsion power [W] drawn for the applied shaft speed and relative surge
+/// Electrical propulsion power \[W\] drawn for the applied shaft speed and relative surge
 /// speed, per the configured [`PowerModel`]:
 /// * `ShaftTorque`: P = 2π n Q / η_drive = 2π K_Q ρ D⁵ n²|n| / η_drive (≥ 0 in both directions).
 /// * `ThrustPower`: P = |X_p| |u_r| / η.

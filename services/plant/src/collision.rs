@@ -24,37 +24,37 @@ use crate::vehicle::EulerTrig;
 pub struct CollisionEvent {
     /// Tick whose integration interval contains the contact.
     pub tick: u64,
-    /// Contact time [s] (refined within the sub-step by bisection).
+    /// Contact time \[s\] (refined within the sub-step by bisection).
     pub t_s: f64,
-    /// Body-x of the hull point that touched [m] (0.8 = nose, −0.8 = tail).
+    /// Body-x of the hull point that touched \[m\] (0.8 = nose, −0.8 = tail).
     pub hull_point_x_m: f64,
-    /// NED position of that hull-axis point [m].
+    /// NED position of that hull-axis point \[m\].
     pub contact_point_ned_m: [f64; 3],
     /// Vehicle pose η at contact.
     pub eta: [f64; 6],
     /// Speed of the contact point relative to the (drifting) ice [m/s].
     pub speed_mps: f64,
-    /// Angle between that velocity and the ice underside's tangent plane [rad]:
+    /// Angle between that velocity and the ice underside's tangent plane \[rad\]:
     /// 0 = grazing, π/2 = head-on into the ice.
     pub impact_angle_rad: f64,
-    /// Ice draft at the contact point [m].
+    /// Ice draft at the contact point \[m\].
     pub draft_m: f64,
 }
 
 /// The smallest clearance over the hull points.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Clearance {
-    /// min over points of depth − radius − draft [m].
+    /// min over points of depth − radius − draft \[m\].
     pub clearance_m: f64,
     /// Index into `contact_points_x_m` of the minimising point.
     pub point: usize,
-    /// Draft at that point [m].
+    /// Draft at that point \[m\].
     pub draft_m: f64,
-    /// NED position of that point [m].
+    /// NED position of that point \[m\].
     pub position_ned_m: [f64; 3],
 }
 
-/// Position of hull-axis point x_p [m] in NED.
+/// Position of hull-axis point x_p \[m\] in NED.
 pub fn hull_point_ned(eta: &Vector6<f64>, trig: &EulerTrig, x_p: f64) -> [f64; 3] {
     [
         eta[0] + x_p * trig.cpsi * trig.cth,

@@ -43,7 +43,7 @@ impl ConfigError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlantConfig {
-    /// Macro tick Δt [s] (the simulation clock's base step, 0.04 s = 25 Hz by default).
+    /// Macro tick Δt \[s\] (the simulation clock's base step, 0.04 s = 25 Hz by default).
     pub dt_s: f64,
     /// RK4 sub-steps per tick (4 → 0.01 s sub-steps, the 100 Hz IMU rate).
     pub substeps: u32,
@@ -57,10 +57,10 @@ pub struct PlantConfig {
     pub environment: EnvironmentConfig,
     /// Hull geometry used for ice contact.
     pub hull: HullConfig,
-    /// Largest |θ| [rad] accepted before the plant stops with a typed error: the Euler-angle
+    /// Largest |θ| \[rad\] accepted before the plant stops with a typed error: the Euler-angle
     /// kinematics T_Θ (eq. 2.29) are singular at θ = ±90°. Default 85° (1/cos 85° ≈ 11.5).
     pub max_pitch_rad: f64,
-    /// Distance [m] ahead of the vehicle (along its heading, horizontal) at which the plant
+    /// Distance \[m\] ahead of the vehicle (along its heading, horizontal) at which the plant
     /// reports the ice draft for a look-ahead sensor; `None` = not reported.
     pub draft_ahead_distance_m: Option<f64>,
     /// How propulsion power is computed for the battery model.
@@ -79,13 +79,13 @@ pub struct VehicleConfig {
     pub m_a: [[f64; 6]; 6],
     /// Quadratic damping, eq. A.3.
     pub damping: DampingConfig,
-    /// Weight W [N], Table A.1.
+    /// Weight W \[N\], Table A.1.
     pub weight_n: f64,
-    /// Buoyancy B [N], Table A.1.
+    /// Buoyancy B \[N\], Table A.1.
     pub buoyancy_n: f64,
-    /// Centre of gravity w.r.t. the CO, r_g^b [m], Table A.1.
+    /// Centre of gravity w.r.t. the CO, r_g^b \[m\], Table A.1.
     pub r_g_m: [f64; 3],
-    /// Centre of buoyancy w.r.t. the CO, r_b^b [m], Table A.1.
+    /// Centre of buoyancy w.r.t. the CO, r_b^b \[m\], Table A.1.
     pub r_b_m: [f64; 3],
     /// Sea-water density ρ [kg/m³], Table A.1.
     pub rho_kg_m3: f64,
@@ -105,19 +105,19 @@ pub struct DampingConfig {
     pub d11: f64,
     /// D_22 / |v_r| [kg/m]: 1310.
     pub d22: f64,
-    /// D_26 / |r| [kg]: −0.632.
+    /// D_26 / |r| \[kg\]: −0.632.
     pub d26: f64,
     /// D_33 / |w_r| [kg/m]: 1310.
     pub d33: f64,
-    /// D_35 / |q| [kg]: 0.632.
+    /// D_35 / |q| \[kg\]: 0.632.
     pub d35: f64,
     /// D_44 / |p| [kg·m²]: 0.13.
     pub d44: f64,
-    /// D_53 / |w_r| [kg]: −3.18.
+    /// D_53 / |w_r| \[kg\]: −3.18.
     pub d53: f64,
     /// D_55 / |q| [kg·m²]: 188.
     pub d55: f64,
-    /// D_62 / |v_r| [kg]: 3.18.
+    /// D_62 / |v_r| \[kg\]: 3.18.
     pub d62: f64,
     /// D_66 / |r| [kg·m²]: 188 (as printed; Prestero 2001 has N_r|r| = −94).
     pub d66: f64,
@@ -129,13 +129,13 @@ pub struct DampingConfig {
 pub struct FinConfig {
     /// Fin lift coefficient c_L,α [-], Table A.1: 3.12.
     pub cl_alpha: f64,
-    /// Fin surface area S_fin [m²], Table A.1: 6.65e-3.
+    /// Fin surface area S_fin \[m²\], Table A.1: 6.65e-3.
     pub s_fin_m2: f64,
-    /// Fin position w.r.t. the CO x_fin [m], Table A.1: −0.638.
+    /// Fin position w.r.t. the CO x_fin \[m\], Table A.1: −0.638.
     pub x_fin_m: f64,
 }
 
-/// Propeller thrust and torque, eq. 2.33-2.34 (coefficients from Allen et al. 2000, ref. [1]).
+/// Propeller thrust and torque, eq. 2.33-2.34 (coefficients from Allen et al. 2000, ref. \[1\]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PropellerConfig {
@@ -143,7 +143,7 @@ pub struct PropellerConfig {
     pub k_t: f64,
     /// Torque coefficient K_Q [-], Table A.1: 0.3203.
     pub k_q: f64,
-    /// Propeller diameter D_prop [m], Table A.1: 0.1397.
+    /// Propeller diameter D_prop \[m\], Table A.1: 0.1397.
     pub d_prop_m: f64,
 }
 
@@ -153,14 +153,14 @@ pub struct PropellerConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorConfig {
-    /// Fin angle saturation |δ_s|, |δ_r| ≤ this [rad]. Default 30°: the thesis' maximum
+    /// Fin angle saturation |δ_s|, |δ_r| ≤ this \[rad\]. Default 30°: the thesis' maximum
     /// design rudder angle (Fig. 4.16), equal to Fossen's remus100.py `deltaMax_r/s`.
     pub fin_max_rad: f64,
     /// Fin rate limit [rad/s]. Default 30°/s: not given by the thesis nor by Fossen's
     /// remus100.py (which uses a 1 s first-order lag instead); chosen as a typical small
     /// servo rate, a full-scale 0→30° swing takes 1 s.
     pub fin_rate_max_rad_s: f64,
-    /// Optional first-order fin lag time constant [s] (Fossen's remus100.py: `T_delta = 1.0`).
+    /// Optional first-order fin lag time constant \[s\] (Fossen's remus100.py: `T_delta = 1.0`).
     pub fin_lag_s: Option<f64>,
     /// Shaft speed saturation |n| ≤ this [rev/s]. Default 3.22 rev/s: the shaft speed at which
     /// eq. 2.33 balances the surge damping 1.62|u|u at 2.5 m/s, the REMUS 100 top speed in
@@ -169,7 +169,7 @@ pub struct ActuatorConfig {
     pub shaft_max_rev_s: f64,
     /// Optional shaft acceleration limit [rev/s²]; `None` = none (thesis).
     pub shaft_rate_max_rev_s2: Option<f64>,
-    /// Optional first-order shaft lag time constant [s] (Fossen's remus100.py: `T_n = 1.0`);
+    /// Optional first-order shaft lag time constant \[s\] (Fossen's remus100.py: `T_n = 1.0`);
     /// `None` = none (thesis).
     pub shaft_lag_s: Option<f64>,
 }
@@ -203,7 +203,7 @@ pub enum CurrentConfig {
         mean_ned_mps: [f64; 3],
         /// Stationary standard deviation per component [m/s].
         sigma_mps: [f64; 3],
-        /// Correlation time T [s].
+        /// Correlation time T \[s\].
         time_constant_s: f64,
     },
 }
@@ -212,15 +212,15 @@ pub enum CurrentConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HullConfig {
-    /// Hull radius [m]: 0.095 (0.19 m diameter, Fossen's remus100.py).
+    /// Hull radius \[m\]: 0.095 (0.19 m diameter, Fossen's remus100.py).
     pub radius_m: f64,
-    /// Hull length [m]: 1.6 (Fossen's remus100.py). Informative: the contact points are below.
+    /// Hull length \[m\]: 1.6 (Fossen's remus100.py). Informative: the contact points are below.
     pub length_m: f64,
-    /// Body-x positions [m] of the hull-axis points checked for contact: nose, CO and tail,
+    /// Body-x positions \[m\] of the hull-axis points checked for contact: nose, CO and tail,
     /// `[0.8, 0.0, -0.8]` (the CO is assumed at mid-length; the thesis gives no hull drawing).
     /// A point at body x touches the ice when its depth − radius ≤ draft at its (N, E).
     pub contact_points_x_m: Vec<f64>,
-    /// After a contact, the vehicle must clear the ice by more than this [m] before a new
+    /// After a contact, the vehicle must clear the ice by more than this \[m\] before a new
     /// contact is reported (one event per entry, no chatter): 0.001.
     pub contact_exit_hysteresis_m: f64,
 }
@@ -271,7 +271,7 @@ impl PlantConfig {
         }
     }
 
-    /// Sub-step length h = Δt / substeps [s].
+    /// Sub-step length h = Δt / substeps \[s\].
     pub fn substep_s(&self) -> f64 {
         self.dt_s / f64::from(self.substeps)
     }

@@ -63,9 +63,9 @@ pub enum PlantError {
         tick: u64,
         /// Sub-step index.
         substep: u32,
-        /// Pitch θ [rad].
+        /// Pitch θ \[rad\].
         theta_rad: f64,
-        /// The limit [rad].
+        /// The limit \[rad\].
         limit_rad: f64,
         /// η after the sub-step.
         eta: [f64; 6],

@@ -27,6 +27,15 @@
 //!
 //! **Frames and units:** NED earth frame, body x forward / y starboard / z down, ZYX Euler
 //! angles (φ roll, θ pitch nose-up positive, ψ yaw), SI units, radians, shaft speed in rev/s.
+//!
+//! **Open-loop behaviour of the thesis model** (found by the tests, kept as printed): the
+//! model has no hull lift, so the Munk moment of C_A (eq. A.5, (A₃₃ − A₁₁)uw = 34.57 uw)
+//! outweighs the fins' restoring moment (k x_fin u w = −6.78 uw). Open loop, with level fins
+//! and the 1.3 m/s shaft speed, the buoyant vehicle (B − W = 7 N) settles nose-down at
+//! θ = −14.7°, diving at 0.13 m/s at u = 0.77 m/s, with a ±0.3° pitch limit cycle (period
+//! ≈ 7 s); the straight course is unstable in yaw (the propeller roll torque starts a ≈ 30 m
+//! spiral). The thesis' autopilots (Table C.1) must close these loops; the manoeuvre tests
+//! isolate what they measure accordingly (see `tests/physics.rs`).
 
 pub mod actuators;
 pub mod collision;
@@ -58,7 +67,8 @@ pub use plant::{InitialState, Plant, PlantOutputs, SubstepTruth};
 /// ticks in open water from the thesis initial state (15 m, 1.3 m/s), with a command that
 /// alternates the rudder ±5° every 500 ticks, and returns a checksum of the final state
 /// (N + E + D + ψ) so the work cannot be optimised away. Time it from outside:
-/// 1000 s of simulation = 25 000 ticks.
+/// 1000 s of simulation = 25 000 ticks (measured ≈ 44 ms of CPU time on the 2-core
+/// development VM under load, ≈ 23 000 × real time).
 pub fn bench_plant_steps(n: usize) -> f64 {
     let cfg = PlantConfig::remus100_thesis();
     let init = InitialState::thesis(15.0, &cfg);

@@ -35,7 +35,7 @@ pub fn steady_surge_speed_mps(v: &VehicleConfig, shaft_rev_s: f64) -> f64 {
 /// One sample of an open-loop run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TrajectorySample {
-    /// Time [s].
+    /// Time \[s\].
     pub t_s: f64,
     /// η.
     pub eta: [f64; 6],
@@ -69,7 +69,7 @@ pub fn run_open_loop(
 /// Steady-state figures over a window of an open-loop run.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SteadyReport {
-    /// Window start and end [s].
+    /// Window start and end \[s\].
     pub window_s: [f64; 2],
     /// Mean speed through the water U = √(u² + v² + w²) (no current in these runs) [m/s].
     pub speed_mps: f64,
@@ -79,17 +79,17 @@ pub struct SteadyReport {
     pub yaw_rate_rad_s: f64,
     /// Max |r − mean r| / |mean r| over the window (steadiness of the turn) [-], 0 if not turning.
     pub yaw_rate_rel_variation: f64,
-    /// Turning diameter from a least-squares circle fit to (N, E) [m], when the window turns
+    /// Turning diameter from a least-squares circle fit to (N, E) \[m\], when the window turns
     /// more than 90°.
     pub turning_diameter_fit_m: Option<f64>,
-    /// RMS residual of that fit [m].
+    /// RMS residual of that fit \[m\].
     pub circle_fit_rms_m: Option<f64>,
-    /// Turning diameter 2 U_h / |ψ̇| with U_h the mean horizontal speed over ground [m],
+    /// Turning diameter 2 U_h / |ψ̇| with U_h the mean horizontal speed over ground \[m\],
     /// when |ψ̇| > 1e-6 rad/s.
     pub turning_diameter_rate_m: Option<f64>,
-    /// Mean pitch θ [rad].
+    /// Mean pitch θ \[rad\].
     pub pitch_rad: f64,
-    /// Mean roll φ [rad].
+    /// Mean roll φ \[rad\].
     pub roll_rad: f64,
     /// Mean depth rate Ḋ = (D_end − D_start)/duration [m/s] (positive = diving).
     pub depth_rate_mps: f64,

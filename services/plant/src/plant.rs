@@ -10,7 +10,9 @@
 //! of the `substeps` sub-steps of h = Δt/substeps: the actuators move towards the command
 //! (saturation, lag, rate limit; held over the sub-step), one RK4 step, φ and ψ wrapped to
 //! (−π, π], finiteness and pitch-limit checks, ν̇ at the sub-step end, propulsion energy
-//! (trapezoid), and the ice-contact check with bisection refinement. The truth at every
+//! (trapezoid), and the ice-contact check with bisection refinement. The Euler-angle trig of
+//! the RK4 stages and of the sub-step ends is carried by angle addition from the last exact
+//! `sin_cos` (resynchronised at every tick end), which keeps a tick at ≈ 2 µs. The truth at every
 //! sub-step end is reported for the 100 Hz IMU. Ticks must be given in order 0, 1, 2, …;
 //! on error the plant keeps its state from before the failing tick.
 
@@ -71,9 +73,9 @@ impl InitialState {
 /// The truth at the end of one RK4 sub-step (for the 100 Hz IMU).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SubstepTruth {
-    /// Absolute time [s] = (k−1)Δt + (j+1)h.
+    /// Absolute time \[s\] = (k−1)Δt + (j+1)h.
     pub t_s: f64,
-    /// Time since the start of the tick's interval [s] = (j+1)h.
+    /// Time since the start of the tick's interval \[s\] = (j+1)h.
     pub t_offset_s: f64,
     /// η at that time.
     pub eta: [f64; 6],
@@ -91,7 +93,7 @@ pub struct SubstepTruth {
 pub struct PlantOutputs {
     /// The tick.
     pub tick: u64,
-    /// t_k = k·Δt [s].
+    /// t_k = k·Δt \[s\].
     pub t_s: f64,
     /// True η = [N, E, D, φ, θ, ψ] (m, rad), φ and ψ in (−π, π].
     pub eta: [f64; 6],
@@ -107,25 +109,25 @@ pub struct PlantOutputs {
     pub actuators: ActuatorState,
     /// Which commanded values were clamped by saturation during this tick.
     pub saturation: SaturationFlags,
-    /// Ice draft t above the CO [m] (drift included).
+    /// Ice draft t above the CO \[m\] (drift included).
     pub ice_draft_m: f64,
-    /// Snow/freeboard thickness t_s of the field, if known [m].
+    /// Snow/freeboard thickness t_s of the field, if known \[m\].
     pub freeboard_m: Option<f64>,
-    /// Altitude a = z − t of the CO under the ice [m] (eq. 2.44).
+    /// Altitude a = z − t of the CO under the ice \[m\] (eq. 2.44).
     pub altitude_m: f64,
-    /// Draft at `draft_ahead_distance_m` ahead along the heading, when configured [m].
+    /// Draft at `draft_ahead_distance_m` ahead along the heading, when configured \[m\].
     pub draft_ahead_m: Option<f64>,
-    /// Smallest hull clearance to the ice over the contact points [m] (≤ 0 in contact).
+    /// Smallest hull clearance to the ice over the contact points \[m\] (≤ 0 in contact).
     pub hull_clearance_m: f64,
     /// Whether the hull is in contact with the ice at t_k.
     pub in_contact: bool,
     /// Contacts that began during this tick (one per entry).
     pub collisions: Vec<CollisionEvent>,
-    /// Mean electrical propulsion power over the interval [W].
+    /// Mean electrical propulsion power over the interval \[W\].
     pub propulsion_power_w: f64,
-    /// Propulsion energy drawn during this tick's interval [J].
+    /// Propulsion energy drawn during this tick's interval \[J\].
     pub propulsion_energy_tick_j: f64,
-    /// Propulsion energy drawn since t = 0 [J].
+    /// Propulsion energy drawn since t = 0 \[J\].
     pub propulsion_energy_total_j: f64,
     /// Ocean current in NED that acted over this tick's interval [m/s] (tick 0: the initial).
     pub current_ned_mps: [f64; 3],

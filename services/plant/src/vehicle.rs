@@ -58,7 +58,7 @@ pub struct EulerTrig {
 }
 
 impl EulerTrig {
-    /// From roll φ, pitch θ, yaw ψ [rad].
+    /// From roll φ, pitch θ, yaw ψ \[rad\].
     pub fn new(phi: f64, theta: f64, psi: f64) -> Self {
         let (sphi, cphi) = phi.sin_cos();
         let (sth, cth) = theta.sin_cos();
@@ -140,22 +140,24 @@ impl EulerTrig {
     }
 }
 
-/// sin and cos of a small angle: Taylor series to x¹¹ / x¹² for |x| < 0.1, else `sin_cos`.
+/// sin and cos of a small angle: Taylor series to x¹¹ / x¹² (Horner form, multiplications
+/// only) for |x| < 0.1, else `sin_cos`.
 pub fn small_sin_cos(x: f64) -> (f64, f64) {
     if x.abs() < 0.1 {
+        const S3: f64 = -1.0 / 6.0;
+        const S5: f64 = 1.0 / 120.0;
+        const S7: f64 = -1.0 / 5040.0;
+        const S9: f64 = 1.0 / 362_880.0;
+        const S11: f64 = -1.0 / 39_916_800.0;
+        const C2: f64 = -0.5;
+        const C4: f64 = 1.0 / 24.0;
+        const C6: f64 = -1.0 / 720.0;
+        const C8: f64 = 1.0 / 40_320.0;
+        const C10: f64 = -1.0 / 3_628_800.0;
+        const C12: f64 = 1.0 / 479_001_600.0;
         let x2 = x * x;
-        let s = x
-            * (1.0
-                - x2 / 6.0
-                    * (1.0
-                        - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0 * (1.0 - x2 / 110.0)))));
-        let c = 1.0
-            - x2 / 2.0
-                * (1.0
-                    - x2 / 12.0
-                        * (1.0
-                            - x2 / 30.0
-                                * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0 * (1.0 - x2 / 132.0)))));
+        let s = x + x * x2 * (S3 + x2 * (S5 + x2 * (S7 + x2 * (S9 + x2 * S11))));
+        let c = 1.0 + x2 * (C2 + x2 * (C4 + x2 * (C6 + x2 * (C8 + x2 * (C10 + x2 * C12)))));
         (s, c)
     } else {
         x.sin_cos()
@@ -171,7 +173,7 @@ fn rotate(s: f64, c: f64, d: f64) -> (f64, f64) {
     (s * cd + c * sd, c * cd - s * sd)
 }
 
-/// R_b^n(Θ) for roll φ, pitch θ, yaw ψ [rad], eq. 2.26.
+/// R_b^n(Θ) for roll φ, pitch θ, yaw ψ \[rad\], eq. 2.26.
 pub fn ned_from_body(phi: f64, theta: f64, psi: f64) -> Matrix3<f64> {
     EulerTrig::new(phi, theta, psi).ned_from_body()
 }
@@ -196,22 +198,22 @@ pub struct VehicleModel {
     pub m: Matrix6<f64>,
     /// M⁻¹ (from the Cholesky factor).
     pub m_inv: Matrix6<f64>,
-    /// Vehicle mass m = M_RB[0][0] [kg].
+    /// Vehicle mass m = `M_RB[0][0]` \[kg\].
     pub mass_kg: f64,
     /// I_b: lower-right block of M_RB [kg m²] (inertia about the CO).
     pub i_b: Matrix3<f64>,
-    /// r_g^b [m].
+    /// r_g^b \[m\].
     pub r_g: Vector3<f64>,
-    /// r_b^b [m].
+    /// r_b^b \[m\].
     pub r_b: Vector3<f64>,
     a11: Matrix3<f64>,
     a12: Matrix3<f64>,
     a21: Matrix3<f64>,
     a22: Matrix3<f64>,
     damping: DampingConfig,
-    /// W [N].
+    /// W \[N\].
     pub weight_n: f64,
-    /// B [N].
+    /// B \[N\].
     pub buoyancy_n: f64,
     /// ρ [kg/m³].
     pub rho: f64,
@@ -221,7 +223,7 @@ pub struct VehicleModel {
     pub torque_coeff: f64,
     /// ½ ρ c_L,α S_fin [kg/m], eq. 2.35-2.38. Thesis: ½·1025·3.12·6.65e-3 = 10.633.
     pub fin_coeff: f64,
-    /// x_fin [m].
+    /// x_fin \[m\].
     pub x_fin: f64,
 }
 
@@ -400,7 +402,7 @@ impl VehicleModel {
         )
     }
 
-    /// Kinetic energy ½ νᵀ M ν [J] (with ν_r when there is a current).
+    /// Kinetic energy ½ νᵀ M ν \[J\] (with ν_r when there is a current).
     pub fn kinetic_energy(&self, nu: &Vector6<f64>) -> f64 {
         0.5 * nu.dot(&(self.m * nu))
     }
@@ -450,6 +452,16 @@ mod tests {
             assert!((c + c.transpose()).norm() < 1e-12);
             assert!(nu.dot(&(m.coriolis_rb(&nu) + m.coriolis_added(&nu))).abs() < 1e-12);
         }
+    }
+
+    /// An asymmetric mass matrix is rejected, naming the entry (energy conservation needs M = Mᵀ).
+    #[test]
+    fn asymmetric_mass_matrix_rejected() {
+        let mut cfg = VehicleConfig::remus100_thesis();
+        cfg.m_a[1][5] = -1.5;
+        let e = VehicleModel::new(&cfg).unwrap_err();
+        assert_eq!(e.field, "plant.vehicle.m_a[1][5]");
+        assert!(e.to_string().contains("symmetric"), "{e}");
     }
 
     /// M_RB (A.1) is consistent with m = 30.479 kg and z_g = 0.0196 m: m z_g = 0.5974 ≈ 0.597.

@@ -37,7 +37,9 @@ use floe_schemas::{
 };
 
 use crate::config::SensorsConfig;
-use crate::suite::{SensorError, SensorErrors, SensorInputs, SensorOutputs, SensorSuite, SubstepTruth};
+use crate::suite::{
+    SensorError, SensorErrors, SensorInputs, SensorOutputs, SensorSuite, SubstepTruth,
+};
 
 /// The output topic.
 pub const TOPIC: &str = "measurements";
@@ -69,7 +71,11 @@ impl SensorsShell {
     }
 
     /// One tick from a decoded truth: maps it, steps the core, maps the samples.
-    pub fn step_truth(&mut self, tick: u64, truth: &PlantTruth) -> Result<SensorFrame, SensorError> {
+    pub fn step_truth(
+        &mut self,
+        tick: u64,
+        truth: &PlantTruth,
+    ) -> Result<SensorFrame, SensorError> {
         let out = self.suite.step(tick, &inputs_from_truth(truth))?;
         let frame = frame_from_outputs(truth.t_s, &out, self.suite.config());
         self.last = Some(out);
@@ -88,7 +94,12 @@ impl SensorsShell {
 }
 
 impl Participant for SensorsShell {
-    fn step(&mut self, tick: u64, _sim_time_ns: u64, inputs: &Inputs<'_>) -> Result<Vec<Output>, StepError> {
+    fn step(
+        &mut self,
+        tick: u64,
+        _sim_time_ns: u64,
+        inputs: &Inputs<'_>,
+    ) -> Result<Vec<Output>, StepError> {
         let truth: PlantTruth = inputs.require(0)?;
         let frame = self
             .step_truth(tick, &truth)
@@ -181,7 +192,8 @@ pub fn frame_from_outputs(t_s: f64, out: &SensorOutputs, cfg: &SensorsConfig) ->
 mod tests {
     use super::*;
     use crate::suite::{
-        DepthSample, DvlSample, GpsSample, HeadingSample, ImuSample, LookaheadSample, UhiSample, UsblSample,
+        DepthSample, DvlSample, GpsSample, HeadingSample, ImuSample, LookaheadSample, UhiSample,
+        UsblSample,
     };
     use floe_bus::InputSpec;
     use floe_schemas::{decode, encode, TruthSubstep};
@@ -212,9 +224,18 @@ mod tests {
                 gyro_radps: [0.1, 0.2, 0.3],
                 accel_mps2: [1.0, 2.0, 3.0],
             }],
-            depth: Some(DepthSample { t_s: 0.28, depth_m: 10.5 }),
-            heading: Some(HeadingSample { t_s: 0.28, heading_rad: -1.25 }),
-            dvl: Some(DvlSample { t_s: 0.28, v_body_mps: [1.3, 0.01, -0.02] }),
+            depth: Some(DepthSample {
+                t_s: 0.28,
+                depth_m: 10.5,
+            }),
+            heading: Some(HeadingSample {
+                t_s: 0.28,
+                heading_rad: -1.25,
+            }),
+            dvl: Some(DvlSample {
+                t_s: 0.28,
+                v_body_mps: [1.3, 0.01, -0.02],
+            }),
             uhi: Some(UhiSample {
                 t_s: 0.28,
                 radiance: 42.0,
@@ -223,13 +244,20 @@ mod tests {
                 backscatter: 5.0,
                 altitude_m: 3.5,
             }),
-            gps: Some(GpsSample { t_s: 0.28, position_ne_m: [225.5, 49.5] }),
+            gps: Some(GpsSample {
+                t_s: 0.28,
+                position_ne_m: [225.5, 49.5],
+            }),
             usbl: Some(UsblSample {
                 t_s: 0.28,
                 position_ned_m: [100.0, 50.0, 10.0],
                 std_m: 0.3,
             }),
-            lookahead: Some(LookaheadSample { t_s: 0.28, distance_m: 10.0, draft_m: 2.75 }),
+            lookahead: Some(LookaheadSample {
+                t_s: 0.28,
+                distance_m: 10.0,
+                draft_m: 2.75,
+            }),
             errors: no_errors(),
         };
         let f = frame_from_outputs(0.28, &out, &cfg);
@@ -244,9 +272,18 @@ mod tests {
                 gyro_radps: [0.1, 0.2, 0.3],
                 accel_mps2: [1.0, 2.0, 3.0],
             }],
-            depth: Some(ScalarSample { t_s: 0.28, value: 10.5 }),
-            heading: Some(ScalarSample { t_s: 0.28, value: -1.25 }),
-            dvl: Some(Vec3Sample { t_s: 0.28, value: [1.3, 0.01, -0.02] }),
+            depth: Some(ScalarSample {
+                t_s: 0.28,
+                value: 10.5,
+            }),
+            heading: Some(ScalarSample {
+                t_s: 0.28,
+                value: -1.25,
+            }),
+            dvl: Some(Vec3Sample {
+                t_s: 0.28,
+                value: [1.3, 0.01, -0.02],
+            }),
             uhi: Some(BusUhiSample {
                 t_s: 0.28,
                 radiance: 42.0,
@@ -265,7 +302,10 @@ mod tests {
                 ned_m: [100.0, 50.0, 10.0],
                 sigma_m: [usbl_sigma; 3],
             }),
-            lookahead_draft: Some(ScalarSample { t_s: 0.28, value: 2.75 }),
+            lookahead_draft: Some(ScalarSample {
+                t_s: 0.28,
+                value: 2.75,
+            }),
         };
         assert_eq!(f, expected);
 
@@ -370,7 +410,10 @@ mod tests {
             // rounding of the subtraction, 1e-12 m).
             assert!((depth.value - 10.0 - err).abs() < 1e-12);
             let uhi = frame.uhi.unwrap();
-            assert_eq!(uhi.radiance, (uhi.sun_term + uhi.lamp_term + uhi.backscatter).min(100.0));
+            assert_eq!(
+                uhi.radiance,
+                (uhi.sun_term + uhi.lamp_term + uhi.backscatter).min(100.0)
+            );
         }
     }
 
@@ -381,13 +424,27 @@ mod tests {
         let specs = specs();
         let missing = [None];
         let e = shell
-            .step(0, 0, &Inputs { specs: &specs, payloads: &missing })
+            .step(
+                0,
+                0,
+                &Inputs {
+                    specs: &specs,
+                    payloads: &missing,
+                },
+            )
             .unwrap_err();
         assert_eq!(e.to_string(), "input `plant/truth` is missing");
 
         let garbage = [Some(&[1u8, 2, 3][..])];
         let e = shell
-            .step(0, 0, &Inputs { specs: &specs, payloads: &garbage })
+            .step(
+                0,
+                0,
+                &Inputs {
+                    specs: &specs,
+                    payloads: &garbage,
+                },
+            )
             .unwrap_err();
         assert!(matches!(e, StepError::BadInput { .. }), "{e}");
 
@@ -395,7 +452,16 @@ mod tests {
         bad.eta[2] = f64::NAN;
         let bytes = encode(&bad).unwrap();
         let payloads = [Some(bytes.as_slice())];
-        let e = shell.step(0, 0, &Inputs { specs: &specs, payloads: &payloads }).unwrap_err();
+        let e = shell
+            .step(
+                0,
+                0,
+                &Inputs {
+                    specs: &specs,
+                    payloads: &payloads,
+                },
+            )
+            .unwrap_err();
         assert_eq!(
             e,
             StepError::Core("sensors tick 0: input eta[2] = NaN is not finite".into())

@@ -503,7 +503,10 @@ fn tick_zero_without_substeps() {
     first.substeps.clear();
     let o0 = s.step(0, &first).unwrap();
     assert!(o0.imu.is_empty() && o0.errors.imu.is_empty());
-    assert!(o0.depth.is_some(), "the other sensors sample at tick 0 as usual");
+    assert!(
+        o0.depth.is_some(),
+        "the other sensors sample at tick 0 as usual"
+    );
     assert_eq!(s.step(1, &truth.inputs(1)).unwrap().imu.len(), 4);
     let mut none = truth.inputs(2);
     none.substeps.clear();

@@ -65,9 +65,9 @@
 
 use floe_bus::{Inputs, Output, Participant, StepError};
 use floe_schemas::{
-    AbortReason as BusAbortReason, AltitudeMode, Collision, ControlOutput, EventRecord, MissionPhase,
-    MissionStatus, MpcStatus, NamedValue, PlantTruth, SensorFrame, Severity, StateEstimate,
-    FLAG_END_OF_RUN,
+    AbortReason as BusAbortReason, AltitudeMode, Collision, ControlOutput, EventRecord,
+    MissionPhase, MissionStatus, MpcStatus, NamedValue, PlantTruth, SensorFrame, Severity,
+    StateEstimate, FLAG_END_OF_RUN,
 };
 
 use crate::aborts::{AbortReason, ExternalAbort};
@@ -75,8 +75,8 @@ use crate::config::{MissionPlan, SupervisorConfig};
 use crate::error::SupervisorError;
 use crate::health::SensorFailure;
 use crate::io::{
-    CollisionEvent, ControllerMode, ControllerSummary, EstimateSummary, SensorArrivals, SupervisorEvent,
-    SupervisorInputs, SupervisorOutputs, TruthSummary,
+    CollisionEvent, ControllerMode, ControllerSummary, EstimateSummary, SensorArrivals,
+    SupervisorEvent, SupervisorInputs, SupervisorOutputs, TruthSummary,
 };
 use crate::metrics::MissionMetrics;
 use crate::phases::{EndCause, MissionOutcome, Phase, PhaseCause};
@@ -178,7 +178,11 @@ impl SupervisorShell {
         self.mpc_last = mpc_last;
         let position = [truth.eta[0], truth.eta[1], truth.eta[2]];
         let status = mission_status(&outputs, self.core.state_of_charge(), position);
-        let flags = if outputs.end_of_run { FLAG_END_OF_RUN } else { 0 };
+        let flags = if outputs.end_of_run {
+            FLAG_END_OF_RUN
+        } else {
+            0
+        };
         Ok(MissionStep {
             status,
             flags,
@@ -188,7 +192,12 @@ impl SupervisorShell {
 }
 
 impl Participant for SupervisorShell {
-    fn step(&mut self, tick: u64, _sim_time_ns: u64, inputs: &Inputs<'_>) -> Result<Vec<Output>, StepError> {
+    fn step(
+        &mut self,
+        tick: u64,
+        _sim_time_ns: u64,
+        inputs: &Inputs<'_>,
+    ) -> Result<Vec<Output>, StepError> {
         let truth: PlantTruth = inputs.require(0)?;
         let frame: SensorFrame = inputs.require(1)?;
         let estimate: StateEstimate = inputs.require(2)?;
@@ -369,7 +378,11 @@ pub fn bus_abort_reason(r: Option<&AbortReason>) -> BusAbortReason {
 
 /// The bus sample of one tick's core outputs; `state_of_charge` is the battery's after the tick
 /// and `position_ned_m` the vehicle's true position (for the events).
-pub fn mission_status(o: &SupervisorOutputs, state_of_charge: f64, position_ned_m: [f64; 3]) -> MissionStatus {
+pub fn mission_status(
+    o: &SupervisorOutputs,
+    state_of_charge: f64,
+    position_ned_m: [f64; 3],
+) -> MissionStatus {
     let c = &o.command;
     MissionStatus {
         t_s: o.t_s,
@@ -446,7 +459,10 @@ pub fn abort_reason_values(r: &AbortReason) -> Vec<NamedValue> {
                 SensorFailure::Frozen { frozen_s, .. } => *frozen_s,
                 SensorFailure::NonFinite { non_finite_s, .. } => *non_finite_s,
             };
-            vec![nv("failure_duration_s", lasted_s), nv("timeout_s", *timeout_s)]
+            vec![
+                nv("failure_duration_s", lasted_s),
+                nv("timeout_s", *timeout_s),
+            ]
         }
         AbortReason::LowBattery {
             state_of_charge,
@@ -461,7 +477,9 @@ pub fn abort_reason_values(r: &AbortReason) -> Vec<NamedValue> {
             nv("route_length_m", *route_length_m),
         ],
         AbortReason::RadianceAltitudeConflict {
-            duration_s, limit_s, ..
+            duration_s,
+            limit_s,
+            ..
         } => vec![nv("duration_s", *duration_s), nv("limit_s", *limit_s)],
         AbortReason::LossOfContact { silence_s, .. } => vec![nv("silence_s", *silence_s)],
         AbortReason::Topside { .. } => vec![],
@@ -625,7 +643,14 @@ mod tests {
         let t = tick as f64 * DT;
         PlantTruth {
             t_s: t,
-            eta: [175.0, 50.0 + 1.3 * t, 10.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2],
+            eta: [
+                175.0,
+                50.0 + 1.3 * t,
+                10.0,
+                0.0,
+                0.0,
+                std::f64::consts::FRAC_PI_2,
+            ],
             nu: [1.3, 0.0, 0.0, 0.0, 0.0, 0.0],
             nu_dot: [0.0; 6],
             actuators: [20.0, 0.0, 0.0],
@@ -655,9 +680,18 @@ mod tests {
                     accel_mps2: [0.0, x + 10.0 * i as f64, 0.0],
                 })
                 .collect(),
-            depth: Some(ScalarSample { t_s: t, value: 10.0 + x }),
-            heading: Some(ScalarSample { t_s: t, value: 1.5 + x }),
-            dvl: Some(Vec3Sample { t_s: t, value: [1.3 + x, 0.0, 0.0] }),
+            depth: Some(ScalarSample {
+                t_s: t,
+                value: 10.0 + x,
+            }),
+            heading: Some(ScalarSample {
+                t_s: t,
+                value: 1.5 + x,
+            }),
+            dvl: Some(Vec3Sample {
+                t_s: t,
+                value: [1.3 + x, 0.0, 0.0],
+            }),
             uhi: Some(UhiSample {
                 t_s: t,
                 radiance: 40.0,
@@ -716,14 +750,19 @@ mod tests {
     }
 
     fn specs() -> Vec<InputSpec> {
-        [("plant", "truth"), ("sensors", "measurements"), ("estimator", "estimate"), ("controller", "command")]
-            .iter()
-            .map(|(from, topic)| InputSpec {
-                from: (*from).into(),
-                topic: (*topic).into(),
-                delayed: false,
-            })
-            .collect()
+        [
+            ("plant", "truth"),
+            ("sensors", "measurements"),
+            ("estimator", "estimate"),
+            ("controller", "command"),
+        ]
+        .iter()
+        .map(|(from, topic)| InputSpec {
+            from: (*from).into(),
+            topic: (*topic).into(),
+            delayed: false,
+        })
+        .collect()
     }
 
     /// Steps `shell` through `floe_bus::Inputs` with the encoded samples; returns the decoded
@@ -742,12 +781,22 @@ mod tests {
         let payloads: Vec<Option<&[u8]>> = bytes.iter().map(|b| Some(b.as_slice())).collect();
         let specs = specs();
         let outs = shell
-            .step(tick, 0, &Inputs { specs: &specs, payloads: &payloads })
+            .step(
+                tick,
+                0,
+                &Inputs {
+                    specs: &specs,
+                    payloads: &payloads,
+                },
+            )
             .unwrap();
         assert_eq!(outs.len(), 1);
         assert_eq!(outs[0].topic, "mission");
         assert_eq!(outs[0].type_name, "MissionStatus");
-        (decode(&outs[0].payload, "MissionStatus").unwrap(), outs[0].flags)
+        (
+            decode(&outs[0].payload, "MissionStatus").unwrap(),
+            outs[0].flags,
+        )
     }
 
     /// Thesis config and mission (10 m, UHI case) with the duration shortened to 0.12 s: tick 0
@@ -761,7 +810,11 @@ mod tests {
         plan.duration_s = 0.12;
         let mut shell = SupervisorShell::new(&cfg, &plan).unwrap();
 
-        let (s0, f0) = step_bus(&mut shell, 0, (&truth(0), &frame(0), &estimate(0), &control(0)));
+        let (s0, f0) = step_bus(
+            &mut shell,
+            0,
+            (&truth(0), &frame(0), &estimate(0), &control(0)),
+        );
         assert_eq!(f0, 0);
         assert_eq!(s0.phase, MissionPhase::Survey);
         assert_eq!(s0.abort_reason, BusAbortReason::None);
@@ -769,7 +822,10 @@ mod tests {
         assert!(!s0.end_of_run);
         assert_eq!(s0.events.len(), 1);
         let e = &s0.events[0];
-        assert_eq!((e.kind.as_str(), e.severity), ("phase_change", Severity::Info));
+        assert_eq!(
+            (e.kind.as_str(), e.severity),
+            ("phase_change", Severity::Info)
+        );
         assert_eq!(e.message, "phase descent -> survey (survey_depth_reached)");
         assert_eq!(e.position_ned_m, Some([175.0, 50.0, 10.0]));
         // 1000 Wh pack, 1 J propulsion + 15 W · 0.04 s hotel drawn.
@@ -781,6 +837,7 @@ mod tests {
             position_ned_m: [175.0, 52.0, 5.5],
             speed_mps: 1.0,
             impact_angle_rad: std::f64::consts::FRAC_PI_6,
+            draft_m: 5.0,
         });
         let mut c1 = control(1);
         c1.events.push(waypoint_event(t1.t_s, 0.0));
@@ -791,7 +848,10 @@ mod tests {
         // Deepest keel 5 m + margin 5 m = 10 m, the depth at the abort is 10 m.
         assert_eq!(s1.target_depth_m, 10.0);
         // Retrace route: the reached waypoint 0, then the launch point.
-        assert_eq!(s1.return_waypoints_ne_m, vec![[225.0, 250.0], [225.0, 50.0]]);
+        assert_eq!(
+            s1.return_waypoints_ne_m,
+            vec![[225.0, 250.0], [225.0, 50.0]]
+        );
         let kinds: Vec<&str> = s1.events.iter().map(|e| e.kind.as_str()).collect();
         assert_eq!(kinds, ["collision", "abort", "phase_change"]);
         let col = &s1.events[0];
@@ -799,19 +859,38 @@ mod tests {
         // 1 m/s at 30° from the ice underside: 0.5 m/s along the normal (1e-15: sin rounding).
         assert!((col.values[0].value - 0.5).abs() < 1e-15);
         assert_eq!(s1.events[1].severity, Severity::Error);
-        assert!(s1.events[1].message.starts_with("abort raised in phase survey: collision at tick 1"));
+        assert!(s1.events[1]
+            .message
+            .starts_with("abort raised in phase survey: collision at tick 1"));
         assert_eq!(shell.metrics().waypoints_reached[0].index, 0);
         assert_eq!(shell.metrics().collisions, 1);
 
-        let (s2, f2) = step_bus(&mut shell, 2, (&truth(2), &frame(2), &estimate(2), &control(2)));
-        assert_eq!((s2.phase, f2, s2.end_of_run), (MissionPhase::Abort, 0, false));
-        let (s3, f3) = step_bus(&mut shell, 3, (&truth(3), &frame(3), &estimate(3), &control(3)));
+        let (s2, f2) = step_bus(
+            &mut shell,
+            2,
+            (&truth(2), &frame(2), &estimate(2), &control(2)),
+        );
+        assert_eq!(
+            (s2.phase, f2, s2.end_of_run),
+            (MissionPhase::Abort, 0, false)
+        );
+        let (s3, f3) = step_bus(
+            &mut shell,
+            3,
+            (&truth(3), &frame(3), &estimate(3), &control(3)),
+        );
         assert_eq!(f3, FLAG_END_OF_RUN);
         assert!(s3.end_of_run);
         let last = s3.events.last().unwrap();
         assert_eq!(last.kind, "run_ended");
-        assert_eq!(last.message, "run ended: aborted: collision (duration_reached)");
-        assert!(matches!(shell.outcome(), Some(MissionOutcome::Aborted { .. })));
+        assert_eq!(
+            last.message,
+            "run ended: aborted: collision (duration_reached)"
+        );
+        assert!(matches!(
+            shell.outcome(),
+            Some(MissionOutcome::Aborted { .. })
+        ));
     }
 
     /// The bus path and `step_samples` (the CLI's shadow copy) give the same status, tick by tick.
@@ -833,7 +912,8 @@ mod tests {
 
     #[test]
     fn bad_inputs_are_typed_errors_and_leave_the_shell_unchanged() {
-        let mut shell = SupervisorShell::new(&SupervisorConfig::thesis(), &MissionPlan::thesis(10.0)).unwrap();
+        let mut shell =
+            SupervisorShell::new(&SupervisorConfig::thesis(), &MissionPlan::thesis(10.0)).unwrap();
         let mut c = control(0);
         c.events.push(waypoint_event(0.0, 1.5));
         let e = shell
@@ -867,7 +947,14 @@ mod tests {
         let bytes = encode(&truth(1)).unwrap();
         let payloads = [Some(bytes.as_slice()), None, None, None];
         let e = shell
-            .step(1, 0, &Inputs { specs: &specs, payloads: &payloads })
+            .step(
+                1,
+                0,
+                &Inputs {
+                    specs: &specs,
+                    payloads: &payloads,
+                },
+            )
             .unwrap_err();
         assert_eq!(e.to_string(), "input `sensors/measurements` is missing");
     }
@@ -884,7 +971,10 @@ mod tests {
         assert_eq!(a.dvl, Some(vec![1.3 + x, 0.0, 0.0]));
         assert_eq!(a.uhi, Some(vec![40.0, 5.0 + x]));
         assert_eq!((a.gps.clone(), a.usbl.clone()), (None, None));
-        let empty = SensorFrame { imu: vec![], ..f.clone() };
+        let empty = SensorFrame {
+            imu: vec![],
+            ..f.clone()
+        };
         assert_eq!(sensor_arrivals(&empty).gyro, None);
 
         // Speed through the water: heading east at 1.3 m/s with a 0.3 m/s current from behind
@@ -914,45 +1004,105 @@ mod tests {
             predicted_pitch_rad: vec![],
             fallbacks_total: 0,
         };
-        let with = |mode, mpc| ControlOutput { mode, mpc, ..control(0) };
+        let with = |mode, mpc| ControlOutput {
+            mode,
+            mpc,
+            ..control(0)
+        };
         let sequence = [
             (with(AltitudeMode::DepthHold, None), ControllerMode::Depth),
-            (with(AltitudeMode::Approach, None), ControllerMode::UhiAltitude),
-            (with(AltitudeMode::Approach, Some(diag(MpcStatus::Solved))), ControllerMode::MpcAltitude),
-            (with(AltitudeMode::Retreat, None), ControllerMode::MpcAltitude),
-            (with(AltitudeMode::Retreat, Some(diag(MpcStatus::Infeasible))), ControllerMode::UhiAltitude),
-            (with(AltitudeMode::Retreat, None), ControllerMode::UhiAltitude),
-            (with(AltitudeMode::HeldAtMinimum, Some(diag(MpcStatus::Solved))), ControllerMode::MpcAltitude),
+            (
+                with(AltitudeMode::Approach, None),
+                ControllerMode::UhiAltitude,
+            ),
+            (
+                with(AltitudeMode::Approach, Some(diag(MpcStatus::Solved))),
+                ControllerMode::MpcAltitude,
+            ),
+            (
+                with(AltitudeMode::Retreat, None),
+                ControllerMode::MpcAltitude,
+            ),
+            (
+                with(AltitudeMode::Retreat, Some(diag(MpcStatus::Infeasible))),
+                ControllerMode::UhiAltitude,
+            ),
+            (
+                with(AltitudeMode::Retreat, None),
+                ControllerMode::UhiAltitude,
+            ),
+            (
+                with(AltitudeMode::HeldAtMinimum, Some(diag(MpcStatus::Solved))),
+                ControllerMode::MpcAltitude,
+            ),
             (with(AltitudeMode::DepthHold, None), ControllerMode::Depth),
-            (with(AltitudeMode::Approach, None), ControllerMode::UhiAltitude),
+            (
+                with(AltitudeMode::Approach, None),
+                ControllerMode::UhiAltitude,
+            ),
         ];
         let mut memory = None;
         for (i, (c, expected)) in sequence.iter().enumerate() {
             memory = next_mpc_memory(memory, c);
-            assert_eq!(controller_summary(0, c, memory).unwrap().mode, *expected, "row {i}");
+            assert_eq!(
+                controller_summary(0, c, memory).unwrap().mode,
+                *expected,
+                "row {i}"
+            );
         }
     }
 
     #[test]
     fn abort_reasons_map_to_the_schema() {
-        let topside = AbortReason::Topside { tick: 3, detail: "operator".into() };
-        assert_eq!(bus_abort_reason(Some(&topside)), BusAbortReason::HardwareFailure);
-        let loc = AbortReason::LossOfContact { tick: 3, participant: "estimator".into(), silence_s: 2.0 };
+        let topside = AbortReason::Topside {
+            tick: 3,
+            detail: "operator".into(),
+        };
+        assert_eq!(
+            bus_abort_reason(Some(&topside)),
+            BusAbortReason::HardwareFailure
+        );
+        let loc = AbortReason::LossOfContact {
+            tick: 3,
+            participant: "estimator".into(),
+            silence_s: 2.0,
+        };
         assert_eq!(bus_abort_reason(Some(&loc)), BusAbortReason::LossOfContact);
-        let conflict = AbortReason::RadianceAltitudeConflict { tick: 9, since_tick: 1, duration_s: 61.0, limit_s: 60.0 };
-        assert_eq!(bus_abort_reason(Some(&conflict)), BusAbortReason::RadianceConflict);
+        let conflict = AbortReason::RadianceAltitudeConflict {
+            tick: 9,
+            since_tick: 1,
+            duration_s: 61.0,
+            limit_s: 60.0,
+        };
+        assert_eq!(
+            bus_abort_reason(Some(&conflict)),
+            BusAbortReason::RadianceConflict
+        );
         assert_eq!(bus_abort_reason(None), BusAbortReason::None);
 
         // An injected topside abort reaches the bus at the next tick.
-        let mut shell = SupervisorShell::new(&SupervisorConfig::thesis(), &MissionPlan::thesis(10.0)).unwrap();
+        let mut shell =
+            SupervisorShell::new(&SupervisorConfig::thesis(), &MissionPlan::thesis(10.0)).unwrap();
         shell
-            .abort_external(ExternalAbort::Topside { tick: 0, detail: "operator".into() })
+            .abort_external(ExternalAbort::Topside {
+                tick: 0,
+                detail: "operator".into(),
+            })
             .unwrap();
         let s = shell
             .step_samples(0, &truth(0), &frame(0), &estimate(0), &control(0))
             .unwrap()
             .status;
-        assert_eq!((s.phase, s.abort_reason), (MissionPhase::Abort, BusAbortReason::HardwareFailure));
-        assert!(s.events[0].message.contains("topside abort at tick 0: operator"), "{}", s.events[0].message);
+        assert_eq!(
+            (s.phase, s.abort_reason),
+            (MissionPhase::Abort, BusAbortReason::HardwareFailure)
+        );
+        assert!(
+            s.events[0]
+                .message
+                .contains("topside abort at tick 0: operator"),
+            "{}",
+            s.events[0].message
+        );
     }
 }

@@ -8,7 +8,7 @@
 //! * *Keels*: long straight ridges at random orientations crossing the area. Their axes cross
 //!   a transect through the area's centre (random direction) at log-normal spacings
 //!   (Wadhams & Davy 1986: keel spacings are log-normal): ln Δs ~ N(μ, σ²) with
-//!   μ = ln(mean) − σ²/2 so that E[Δs] = `spacing_mean_m`. Each axis is turned from the
+//!   μ = ln(mean) − σ²/2 so that E(Δs) = `spacing_mean_m`. Each axis is turned from the
 //!   transect normal by a uniform angle in ±`orientation_spread_rad`.
 //!   Keel drafts (from the waterline) follow a negative exponential above a cut-off
 //!   (Wadhams & Horne 1980): d = cut-off + X, X ~ Exp(mean `excess_scale_m`) truncated at
@@ -53,11 +53,11 @@ use crate::rng::PlantRng;
 pub struct IceConfig {
     /// Seed of the generator's ChaCha8 stream.
     pub seed: u64,
-    /// Area covered by the grid [m] (include a margin around the mission).
+    /// Area covered by the grid \[m\] (include a margin around the mission).
     pub area: Extent,
-    /// Grid node spacing [m].
+    /// Grid node spacing \[m\].
     pub grid_spacing_m: f64,
-    /// Snow/freeboard thickness t_s [m] (Table 4.1: 0.1).
+    /// Snow/freeboard thickness t_s \[m\] (Table 4.1: 0.1).
     pub freeboard_m: f64,
     /// What lookups outside the area return.
     pub outside: OutsidePolicy,
@@ -71,13 +71,13 @@ pub struct IceConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LevelIceConfig {
-    /// Modal (level) draft [m].
+    /// Modal (level) draft \[m\].
     pub draft_m: f64,
-    /// Roughness standard deviation [m] (0 = perfectly level).
+    /// Roughness standard deviation \[m\] (0 = perfectly level).
     pub roughness_std_m: f64,
-    /// Shortest roughness wavelength [m].
+    /// Shortest roughness wavelength \[m\].
     pub roughness_wavelength_min_m: f64,
-    /// Longest roughness wavelength [m].
+    /// Longest roughness wavelength \[m\].
     pub roughness_wavelength_max_m: f64,
     /// Number of plane waves K summed for the roughness.
     pub roughness_waves: u32,
@@ -87,14 +87,14 @@ pub struct LevelIceConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct KeelConfig {
-    /// Keel-draft cut-off [m]: only keels deeper than this are generated (Rayleigh-criterion
+    /// Keel-draft cut-off \[m\]: only keels deeper than this are generated (Rayleigh-criterion
     /// style cut-off of the keel statistics). Must be ≥ the level draft.
     pub cutoff_draft_m: f64,
-    /// Mean of the exponential excess draft above the cut-off [m] (before truncation).
+    /// Mean of the exponential excess draft above the cut-off \[m\] (before truncation).
     pub excess_scale_m: f64,
-    /// Cap on keel draft [m]; the exponential is truncated here.
+    /// Cap on keel draft \[m\]; the exponential is truncated here.
     pub max_draft_m: f64,
-    /// Mean keel spacing along the transect [m].
+    /// Mean keel spacing along the transect \[m\].
     pub spacing_mean_m: f64,
     /// Standard deviation of ln(spacing) [-].
     pub spacing_log_sigma: f64,
@@ -102,13 +102,13 @@ pub struct KeelConfig {
     pub width_ratio: f64,
     /// Flat-bottom width / total width [-], 0 = triangular, < 1.
     pub flat_bottom_fraction: f64,
-    /// Keel axes deviate from the transect normal by a uniform angle in ± this [rad].
+    /// Keel axes deviate from the transect normal by a uniform angle in ± this \[rad\].
     pub orientation_spread_rad: f64,
     /// Relative along-axis variation of the keel relief [-], 0..1 (0 = uniform keel).
     pub along_variation: f64,
-    /// Shortest along-axis variation wavelength [m].
+    /// Shortest along-axis variation wavelength \[m\].
     pub along_wavelength_min_m: f64,
-    /// Longest along-axis variation wavelength [m].
+    /// Longest along-axis variation wavelength \[m\].
     pub along_wavelength_max_m: f64,
 }
 
@@ -287,41 +287,41 @@ fn nonneg(f: &str, x: f64) -> Result<(), IceError> {
 /// One pressure-ridge keel.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Keel {
-    /// Position of the axis along the transect from the area centre [m].
+    /// Position of the axis along the transect from the area centre \[m\].
     pub transect_s_m: f64,
-    /// Spacing from the previous keel along the transect [m] (the first: from the transect start).
+    /// Spacing from the previous keel along the transect \[m\] (the first: from the transect start).
     pub spacing_m: f64,
     /// A point of the axis (on the transect) [N m, E m].
     pub axis_point_ne_m: [f64; 2],
-    /// Direction of the axis, from north towards east [rad].
+    /// Direction of the axis, from north towards east \[rad\].
     pub direction_rad: f64,
-    /// Maximum keel draft from the waterline [m].
+    /// Maximum keel draft from the waterline \[m\].
     pub draft_m: f64,
-    /// Width at the level-ice underside where the keel is deepest [m] (`width_ratio` × draft).
+    /// Width at the level-ice underside where the keel is deepest \[m\] (`width_ratio` × draft).
     pub width_m: f64,
-    /// Along-axis variation wavelength [m].
+    /// Along-axis variation wavelength \[m\].
     pub along_wavelength_m: f64,
-    /// Along-axis variation phase [rad].
+    /// Along-axis variation phase \[rad\].
     pub along_phase_rad: f64,
 }
 
 /// One plane wave of the level-ice roughness.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RoughnessWave {
-    /// Amplitude [m].
+    /// Amplitude \[m\].
     pub amplitude_m: f64,
-    /// Wave-vector direction from north towards east [rad].
+    /// Wave-vector direction from north towards east \[rad\].
     pub direction_rad: f64,
-    /// Wavelength [m].
+    /// Wavelength \[m\].
     pub wavelength_m: f64,
-    /// Phase [rad].
+    /// Phase \[rad\].
     pub phase_rad: f64,
 }
 
 /// The random draws of one generation (everything the grid is computed from).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IceDraws {
-    /// Transect direction from north towards east [rad], in [0, π).
+    /// Transect direction from north towards east \[rad\], in [0, π).
     pub transect_direction_rad: f64,
     /// Transect centre (the area centre) [N m, E m].
     pub transect_center_ne_m: [f64; 2],
@@ -420,7 +420,7 @@ pub fn draw(cfg: &IceConfig) -> Result<IceDraws, IceError> {
     })
 }
 
-/// Level-ice draft with roughness at (N, E) [m], ≥ 0.
+/// Level-ice draft with roughness at (N, E) \[m\], ≥ 0.
 pub fn level_draft(cfg: &IceConfig, draws: &IceDraws, n: f64, e: f64) -> f64 {
     let mut d = cfg.level.draft_m;
     for w in &draws.roughness {
@@ -430,7 +430,7 @@ pub fn level_draft(cfg: &IceConfig, draws: &IceDraws, n: f64, e: f64) -> f64 {
     d.max(0.0)
 }
 
-/// Draft of one keel at (N, E) [m], or `None` outside its cross-section.
+/// Draft of one keel at (N, E) \[m\], or `None` outside its cross-section.
 pub fn keel_draft(cfg: &IceConfig, keel: &Keel, n: f64, e: f64) -> Option<f64> {
     let (sb, cb) = keel.direction_rad.sin_cos();
     let dn = n - keel.axis_point_ne_m[0];

@@ -4,14 +4,14 @@
 //! ```text
 //! # floe ice draft grid          <- '#' starts a comment (whole line or after a value)
 //! format = floe-ice-grid/1       <- optional; if present must be exactly this
-//! origin_n_m = -50               <- N of row 0 [m]
-//! origin_e_m = -50               <- E of column 0 [m]
-//! spacing_m = 0.5                <- node spacing [m], the same along N and E
+//! origin_n_m = -50               <- N of row 0 \[m\]
+//! origin_e_m = -50               <- E of column 0 \[m\]
+//! spacing_m = 0.5                <- node spacing \[m\], the same along N and E
 //! rows = 801                     <- number of rows (along N), >= 2
 //! cols = 801                     <- number of columns (along E), >= 2
 //! units = m                      <- drafts in metres below the waterline (only `m`)
 //! outside = error                <- optional: `error` (default) | `open_water` (draft 0 outside)
-//! freeboard_m = 0.1              <- optional: snow/freeboard thickness t_s [m]
+//! freeboard_m = 0.1              <- optional: snow/freeboard thickness t_s \[m\]
 //! data                           <- ends the header
 //! 2.9 3.0 3.1 ...                <- row 0 (N = origin_n_m), `cols` values, E increasing
 //! ...                            <- `rows` rows, N increasing

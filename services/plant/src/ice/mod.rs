@@ -1,5 +1,5 @@
 //! The sea-ice field above the vehicle: ice draft t(N, E) [m below the waterline, positive
-//! down] and the snow/freeboard thickness t_s [m] above it; the altitude of a point at depth
+//! down] and the snow/freeboard thickness t_s \[m\] above it; the altitude of a point at depth
 //! z is a = z − t (thesis eq. 2.44 / 3.4).
 //!
 //! One type, [`IceField`], over pure sources ([`IceSource`]):
@@ -32,16 +32,17 @@ pub enum OutsidePolicy {
     OpenWater,
 }
 
-/// Rectangle in NED covered by a grid [m].
+/// Rectangle in NED covered by a grid \[m\].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Extent {
-    /// Southern edge N [m].
+    /// Southern edge N \[m\].
     pub n_min_m: f64,
-    /// Northern edge N [m].
+    /// Northern edge N \[m\].
     pub n_max_m: f64,
-    /// Western edge E [m].
+    /// Western edge E \[m\].
     pub e_min_m: f64,
-    /// Eastern edge E [m].
+    /// Eastern edge E \[m\].
     pub e_max_m: f64,
 }
 
@@ -54,9 +55,9 @@ pub enum IceError {
         extent.n_min_m, extent.n_max_m, extent.e_min_m, extent.e_max_m
     )]
     OutsideMap {
-        /// North [m] of the lookup.
+        /// North \[m\] of the lookup.
         n_m: f64,
-        /// East [m] of the lookup.
+        /// East \[m\] of the lookup.
         e_m: f64,
         /// The map's extent.
         extent: Extent,
@@ -64,9 +65,9 @@ pub enum IceError {
     /// A lookup at a non-finite position.
     #[error("ice lookup at a non-finite position N = {n_m}, E = {e_m}")]
     NonFinitePosition {
-        /// North [m].
+        /// North \[m\].
         n_m: f64,
-        /// East [m].
+        /// East \[m\].
         e_m: f64,
     },
     /// The grid text could not be parsed.
@@ -182,15 +183,15 @@ impl IceGrid {
         })
     }
 
-    /// N of row 0 [m].
+    /// N of row 0 \[m\].
     pub fn origin_n_m(&self) -> f64 {
         self.origin_n_m
     }
-    /// E of column 0 [m].
+    /// E of column 0 \[m\].
     pub fn origin_e_m(&self) -> f64 {
         self.origin_e_m
     }
-    /// Node spacing [m].
+    /// Node spacing \[m\].
     pub fn spacing_m(&self) -> f64 {
         self.spacing_m
     }
@@ -202,7 +203,7 @@ impl IceGrid {
     pub fn cols(&self) -> usize {
         self.cols
     }
-    /// Row-major drafts [m].
+    /// Row-major drafts \[m\].
     pub fn drafts(&self) -> &[f64] {
         &self.draft_m
     }
@@ -210,7 +211,7 @@ impl IceGrid {
     pub fn outside(&self) -> OutsidePolicy {
         self.outside
     }
-    /// Draft at node (i, j) [m].
+    /// Draft at node (i, j) \[m\].
     pub fn node(&self, i: usize, j: usize) -> f64 {
         self.draft_m[i * self.cols + j]
     }
@@ -264,7 +265,7 @@ impl IceGrid {
         }
     }
 
-    /// Bilinear draft [m]: weights (1−tx)(1−ty), tx(1−ty), (1−tx)ty, tx·ty on the four nodes
+    /// Bilinear draft \[m\]: weights (1−tx)(1−ty), tx(1−ty), (1−tx)ty, tx·ty on the four nodes
     /// (tx along N, ty along E), so a node's value is returned exactly.
     pub fn draft_at(&self, n: f64, e: f64) -> Result<f64, IceError> {
         match self.locate(n, e) {
@@ -307,9 +308,9 @@ impl IceGrid {
 /// Where the drafts come from.
 #[derive(Debug, Clone, PartialEq)]
 pub enum IceSource {
-    /// The same draft everywhere [m] (0 = open water).
+    /// The same draft everywhere \[m\] (0 = open water).
     Flat {
-        /// Draft [m].
+        /// Draft \[m\].
         draft_m: f64,
     },
     /// Gridded drafts with bilinear interpolation.
@@ -327,22 +328,22 @@ pub struct IceField {
 /// A sampled, regular mesh of the field for the viewer.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IceMesh {
-    /// N of row 0 [m].
+    /// N of row 0 \[m\].
     pub origin_n_m: f64,
-    /// E of column 0 [m].
+    /// E of column 0 \[m\].
     pub origin_e_m: f64,
-    /// Spacing [m].
+    /// Spacing \[m\].
     pub spacing_m: f64,
     /// Rows (along N).
     pub rows: usize,
     /// Columns (along E).
     pub cols: usize,
-    /// Row-major drafts [m].
+    /// Row-major drafts \[m\].
     pub draft_m: Vec<f64>,
 }
 
 impl IceMesh {
-    /// Vertices in NED [m]: (N, E, D = draft), row-major (the ice underside).
+    /// Vertices in NED \[m\]: (N, E, D = draft), row-major (the ice underside).
     pub fn vertices_ned(&self) -> Vec<[f64; 3]> {
         let mut v = Vec::with_capacity(self.rows * self.cols);
         for i in 0..self.rows {
@@ -420,7 +421,7 @@ impl IceField {
         &self.source
     }
 
-    /// Snow/freeboard thickness t_s [m], if known.
+    /// Snow/freeboard thickness t_s \[m\], if known.
     pub fn freeboard_m(&self) -> Option<f64> {
         self.freeboard_m
     }
@@ -455,7 +456,7 @@ impl IceField {
         }
     }
 
-    /// Draft `distance_m` ahead of (N, E) along the horizontal heading ψ [rad]:
+    /// Draft `distance_m` ahead of (N, E) along the horizontal heading ψ \[rad\]:
     /// t(N + d cos ψ, E + d sin ψ).
     pub fn draft_ahead(
         &self,
