@@ -318,10 +318,25 @@ pub mod presets {
             "uhi-risk-willing" => controller.uhi_law = floe_controller::UhiLawConfig::risk_willing(),
             _ => {}
         }
+        // Deviations from the thesis' printed settings, each an option whose thesis form stays
+        // available (see the scenario README section "Deviations"):
+        // - LOS crab angle low-passed (5 s): the raw β = asin(v/U) of eq. 2.47 feeds the
+        //   vehicle's own turning sway back into ψ_d (a ±1° heading limit cycle).
+        controller.los.crab_filter_s = 5.0;
+        if stem == "uhi-mpc" {
+            // - MPC plans from θ_d and estimates heave: the thesis' integrate mode oscillates
+            //   ±15° on this plant.
+            controller.mpc.theta_d_mode = floe_controller::ThetaDMode::ReferenceState;
+            controller.mpc.heave_filter_s = 5.0;
+        }
         let mut supervisor = SupervisorConfig::thesis();
         supervisor.radiance.l_min_w_m2_sr_nm = controller.uhi_law.radiance_threshold;
         let mut sensors = SensorsConfig::thesis();
         let mut estimator = EstimatorConfig::thesis(0.0);
+        // - The EKF linearises with the full Jacobian: with the thesis' frozen R(Θ̂), T(Θ̂)
+        //   pitch and roll are unobservable and Table 3.2's gyro Gauss–Markov error drives
+        //   pitch to the θ = ±90° singularity within about a minute.
+        estimator.linearisation = floe_estimator::Linearisation::Jacobian;
         if stem == "aided-ekf" {
             estimator = EstimatorConfig::thesis_aided(0.0);
             sensors.usbl.enabled = true;
