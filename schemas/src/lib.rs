@@ -28,7 +28,9 @@ pub use codec::{
     MAX_SAMPLE_BYTES, SCHEMA_VERSION,
 };
 pub use samples::clock::{ClockState, StepGrant};
-pub use samples::common::{EventRecord, NamedValue, PositionFix, ScalarSample, Severity, Vec3Sample};
+pub use samples::common::{
+    EventRecord, NamedValue, PositionFix, ScalarSample, Severity, Vec3Sample,
+};
 pub use samples::controller::{AltitudeMode, ControlOutput, MpcDiagnostics, MpcStatus};
 pub use samples::estimator::StateEstimate;
 pub use samples::plant::{Collision, PlantTruth, TruthSubstep};

@@ -38,7 +38,10 @@ fn golden_vectors_are_up_to_date_and_round_trip() {
             std::fs::write(&js, serde_json::to_string_pretty(&value).unwrap() + "\n").unwrap();
         }
         let on_disk = std::fs::read(&bin).unwrap_or_default();
-        assert_eq!(on_disk, bytes, "golden/{name}.bin is stale (FLOE_BLESS=1 to regenerate)");
+        assert_eq!(
+            on_disk, bytes,
+            "golden/{name}.bin is stale (FLOE_BLESS=1 to regenerate)"
+        );
         let on_disk_json: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&js).unwrap_or_default()).unwrap();
         assert_eq!(on_disk_json, value, "golden/{name}.json is stale");
@@ -87,7 +90,10 @@ fn bad_bytes_are_typed_errors() {
     // Garbage: a valid version then nonsense lengths.
     let mut garbage = SCHEMA_VERSION.to_le_bytes().to_vec();
     garbage.extend_from_slice(&[0xff; 40]);
-    assert!(matches!(Envelope::from_bytes(&garbage), Err(CodecError::Garbage(_)) | Err(CodecError::Truncated(_))));
+    assert!(matches!(
+        Envelope::from_bytes(&garbage),
+        Err(CodecError::Garbage(_)) | Err(CodecError::Truncated(_))
+    ));
     // Truncated.
     for cut in [0, 3, 10, good.len() / 2, good.len() - 1] {
         let e = Envelope::from_bytes(&good[..cut]).unwrap_err();
@@ -96,17 +102,26 @@ fn bad_bytes_are_typed_errors() {
     // Trailing bytes.
     let mut long = good.clone();
     long.push(0);
-    assert!(matches!(Envelope::from_bytes(&long), Err(CodecError::TrailingBytes { .. })));
+    assert!(matches!(
+        Envelope::from_bytes(&long),
+        Err(CodecError::TrailingBytes { .. })
+    ));
     // Wrong version.
     let mut v2 = good.clone();
     v2[0..4].copy_from_slice(&(SCHEMA_VERSION + 1).to_le_bytes());
     assert_eq!(
         Envelope::from_bytes(&v2).unwrap_err(),
-        CodecError::WrongVersion { found: SCHEMA_VERSION + 1, expected: SCHEMA_VERSION }
+        CodecError::WrongVersion {
+            found: SCHEMA_VERSION + 1,
+            expected: SCHEMA_VERSION
+        }
     );
     // Oversized.
     let big = vec![0u8; MAX_SAMPLE_BYTES + 1];
-    assert!(matches!(Envelope::from_bytes(&big), Err(CodecError::Oversized { .. })));
+    assert!(matches!(
+        Envelope::from_bytes(&big),
+        Err(CodecError::Oversized { .. })
+    ));
     // A payload of the wrong type.
     let env = golden::envelope();
     assert!(env.open::<PlantTruth>().is_err());

@@ -1,10 +1,6 @@
 //! controller → plant (the delayed edge: applied at tick k+1), supervisor, recorder.
 
-use crate::{
-    codec::BusSample,
-    samples::common::EventRecord,
-    schema_enum, schema_struct,
-};
+use crate::{codec::BusSample, samples::common::EventRecord, schema_enum, schema_struct};
 
 schema_enum! {
     /// The UHI altitude law's mode (thesis section 3.3.4, eq. 3.10).

@@ -1,10 +1,6 @@
 //! supervisor → controller (the mission command, applied at tick k+1), recorder, clock.
 
-use crate::{
-    codec::BusSample,
-    samples::common::EventRecord,
-    schema_enum, schema_struct,
-};
+use crate::{codec::BusSample, samples::common::EventRecord, schema_enum, schema_struct};
 
 schema_enum! {
     /// Mission phase (thesis section 3.3: abort strategies).

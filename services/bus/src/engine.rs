@@ -32,7 +32,13 @@ impl SampleStore {
     }
 
     /// Offers a sample; two different payloads for one (sender, topic, tick) are a conflict.
-    pub fn offer(&mut self, sender: &str, topic: &str, tick: u64, payload: &[u8]) -> Result<Offer, BusError> {
+    pub fn offer(
+        &mut self,
+        sender: &str,
+        topic: &str,
+        tick: u64,
+        payload: &[u8],
+    ) -> Result<Offer, BusError> {
         if tick < self.floor {
             return Ok(Offer::Stale);
         }
@@ -55,7 +61,12 @@ impl SampleStore {
     }
 
     /// The payloads of `inputs` at tick `k`, or None while one is still missing.
-    pub fn gather<'a>(&'a self, roster: &Roster, inputs: &[InputSpec], k: u64) -> Option<Vec<Option<&'a [u8]>>> {
+    pub fn gather<'a>(
+        &'a self,
+        roster: &Roster,
+        inputs: &[InputSpec],
+        k: u64,
+    ) -> Option<Vec<Option<&'a [u8]>>> {
         let mut out = Vec::with_capacity(inputs.len());
         for i in inputs {
             let every = roster.get(&i.from).map(|p| p.every).unwrap_or(1);
@@ -196,7 +207,9 @@ impl TickCollector {
         let key = format!("{}/{}", sample.sender, sample.topic);
         let slot = self.pending.entry(tick).or_default();
         match slot.get(&key) {
-            Some(s) if s.payload == sample.payload && s.flags == sample.flags => Ok(Offer::Duplicate),
+            Some(s) if s.payload == sample.payload && s.flags == sample.flags => {
+                Ok(Offer::Duplicate)
+            }
             Some(_) => Err(BusError::Conflict {
                 sender: sample.sender,
                 topic: sample.topic,
@@ -252,7 +265,10 @@ impl TickCollector {
             samples: self.digest.samples(),
             ended_by_flag: self.ended_by_flag,
             rejections: rejections.clone(),
-            ticks_wall_s: self.started.map(|t| t.elapsed().as_secs_f64()).unwrap_or(0.0),
+            ticks_wall_s: self
+                .started
+                .map(|t| t.elapsed().as_secs_f64())
+                .unwrap_or(0.0),
         }
     }
 }

@@ -9,22 +9,54 @@ pub enum BusError {
     Roster(String),
     #[error("join timeout after {timeout_s:.1} s: missing participant(s): {}{}", missing.join(", "),
         if waiting.is_empty() { String::new() } else { format!(" (present but not ready: {})", waiting.join(", ")) })]
-    JoinTimeout { missing: Vec<String>, waiting: Vec<String>, timeout_s: f64 },
-    #[error("participant `{participant}` lost liveliness at tick {tick} (process exited or was killed)")]
+    JoinTimeout {
+        missing: Vec<String>,
+        waiting: Vec<String>,
+        timeout_s: f64,
+    },
+    #[error(
+        "participant `{participant}` lost liveliness at tick {tick} (process exited or was killed)"
+    )]
     LostLiveliness { participant: String, tick: u64 },
     #[error("participant `{participant}` exited at tick {tick}: {status}")]
-    Exited { participant: String, tick: u64, status: String },
+    Exited {
+        participant: String,
+        tick: u64,
+        status: String,
+    },
     #[error("participant `{participant}` did not answer tick {tick} within {timeout_s:.1} s (tick timeout){}",
         if waiting.is_empty() { String::new() } else { format!("; also waiting on it: {}", waiting.join(", ")) })]
-    TickTimeout { participant: String, tick: u64, timeout_s: f64, waiting: Vec<String> },
+    TickTimeout {
+        participant: String,
+        tick: u64,
+        timeout_s: f64,
+        waiting: Vec<String>,
+    },
     #[error("bad sample from `{sender}` on topic `{topic}` at tick {tick}: {error}")]
-    BadSample { sender: String, topic: String, tick: u64, error: CodecError },
+    BadSample {
+        sender: String,
+        topic: String,
+        tick: u64,
+        error: CodecError,
+    },
     #[error("conflicting samples from `{sender}` on topic `{topic}` for tick {tick}: two different payloads")]
-    Conflict { sender: String, topic: String, tick: u64 },
+    Conflict {
+        sender: String,
+        topic: String,
+        tick: u64,
+    },
     #[error("participant `{participant}` failed at tick {tick}: {reason}")]
-    ParticipantFailed { participant: String, tick: u64, reason: String },
+    ParticipantFailed {
+        participant: String,
+        tick: u64,
+        reason: String,
+    },
     #[error("participant `{participant}`: missing output `{topic}` at tick {tick}")]
-    MissingOutput { participant: String, topic: String, tick: u64 },
+    MissingOutput {
+        participant: String,
+        topic: String,
+        tick: u64,
+    },
     #[error("the clock ended the run: {0}")]
     ClockFailed(String),
     #[error("the clock disappeared at tick {tick}")]
@@ -53,7 +85,11 @@ impl BusError {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum StepError {
     #[error("input `{from}/{topic}` does not decode: {error}")]
-    BadInput { from: String, topic: String, error: CodecError },
+    BadInput {
+        from: String,
+        topic: String,
+        error: CodecError,
+    },
     #[error("input `{from}/{topic}` is missing")]
     MissingInput { from: String, topic: String },
     #[error("{0}")]

@@ -5,12 +5,15 @@
 use floe_schemas::encoding_schema;
 
 use crate::{
-    BusError, Inputs, Participant, Rejections, Roster, RunSummary, SampleStore, TickCollector, TickSample,
-    TickSink,
+    BusError, Inputs, Participant, Rejections, Roster, RunSummary, SampleStore, TickCollector,
+    TickSample, TickSink,
 };
 
 /// Runs ticks 0..=`last_tick` (or until a participant sets FLAG_END_OF_RUN).
 /// `participants` are in roster order. On failure the summary covers the complete ticks.
+// The error carries the summary of what completed before the failure (nothing recorded is
+// lost); it is returned once per run, so its size does not matter.
+#[allow(clippy::result_large_err)]
 pub fn run_in_process(
     roster: &Roster,
     participants: &mut [Box<dyn Participant>],
@@ -18,8 +21,17 @@ pub fn run_in_process(
     dt_ns: u64,
     sink: &mut dyn TickSink,
 ) -> Result<RunSummary, (BusError, RunSummary)> {
-    roster.validate().map_err(|e| (e, TickCollector::new(0, dt_ns).summary(&Rejections::default())))?;
-    assert_eq!(participants.len(), roster.participants.len(), "one participant per roster entry");
+    roster.validate().map_err(|e| {
+        (
+            e,
+            TickCollector::new(0, dt_ns).summary(&Rejections::default()),
+        )
+    })?;
+    assert_eq!(
+        participants.len(),
+        roster.participants.len(),
+        "one participant per roster entry"
+    );
     let mut store = SampleStore::new();
     let mut collector = TickCollector::new(last_tick, dt_ns);
     let none = Rejections::default();
@@ -27,12 +39,16 @@ pub fn run_in_process(
     collector.started = Some(std::time::Instant::now());
     while k <= collector.final_tick {
         for (spec, part) in roster.participants.iter().zip(participants.iter_mut()) {
-            if k % spec.every != 0 {
+            if !k.is_multiple_of(spec.every) {
                 continue;
             }
             let outputs = {
                 let payloads = store.gather(roster, &spec.inputs, k).ok_or_else(|| {
-                    let missing = spec.inputs.iter().map(|i| format!("{}/{}", i.from, i.topic)).collect::<Vec<_>>();
+                    let missing = spec
+                        .inputs
+                        .iter()
+                        .map(|i| format!("{}/{}", i.from, i.topic))
+                        .collect::<Vec<_>>();
                     (
                         BusError::ParticipantFailed {
                             participant: spec.name.clone(),
@@ -42,10 +58,17 @@ pub fn run_in_process(
                         collector.summary(&none),
                     )
                 })?;
-                let inputs = Inputs { specs: &spec.inputs, payloads: &payloads };
+                let inputs = Inputs {
+                    specs: &spec.inputs,
+                    payloads: &payloads,
+                };
                 part.step(k, k * dt_ns, &inputs).map_err(|e| {
                     (
-                        BusError::ParticipantFailed { participant: spec.name.clone(), tick: k, reason: e.to_string() },
+                        BusError::ParticipantFailed {
+                            participant: spec.name.clone(),
+                            tick: k,
+                            reason: e.to_string(),
+                        },
                         collector.summary(&none),
                     )
                 })?
@@ -53,13 +76,19 @@ pub fn run_in_process(
             for topic in &spec.outputs {
                 if !outputs.iter().any(|o| &o.topic == topic) {
                     return Err((
-                        BusError::MissingOutput { participant: spec.name.clone(), topic: topic.clone(), tick: k },
+                        BusError::MissingOutput {
+                            participant: spec.name.clone(),
+                            topic: topic.clone(),
+                            tick: k,
+                        },
                         collector.summary(&none),
                     ));
                 }
             }
             for o in outputs {
-                store.offer(&spec.name, &o.topic, k, &o.payload).map_err(|e| (e, collector.summary(&none)))?;
+                store
+                    .offer(&spec.name, &o.topic, k, &o.payload)
+                    .map_err(|e| (e, collector.summary(&none)))?;
                 collector
                     .add(
                         k,

@@ -19,14 +19,15 @@ pub mod zenoh_bus;
 
 pub use digest::RunDigest;
 pub use engine::{
-    NullSink, Offer, Rejections, RunSummary, SampleStore, TickCollector, TickSample, TickSamples, TickSink,
+    NullSink, Offer, Rejections, RunSummary, SampleStore, TickCollector, TickSample, TickSamples,
+    TickSink,
 };
 pub use error::{BusError, StepError};
 pub use inprocess::run_in_process;
 pub use participant::{Inputs, Output, Participant};
 pub use roster::{input_tick, InputSpec, ParticipantSpec, Roster};
 pub use zenoh_bus::{
-    open_session, run_clock, run_participant, BusOptions, ClockConfig, NoWatchdog, ParticipantExit, Watchdog,
-    CLOCK,
+    open_session, run_clock, run_participant, BusOptions, ClockConfig, NoWatchdog, ParticipantExit,
+    Watchdog, CLOCK,
 };
 pub mod testkit;

@@ -47,13 +47,15 @@ impl Inputs<'_> {
         let spec = &self.specs[i];
         match self.payloads[i] {
             None => Ok(None),
-            Some(bytes) => floe_schemas::decode::<T>(bytes, T::NAME)
-                .map(Some)
-                .map_err(|error: CodecError| StepError::BadInput {
-                    from: spec.from.clone(),
-                    topic: spec.topic.clone(),
-                    error,
-                }),
+            Some(bytes) => {
+                floe_schemas::decode::<T>(bytes, T::NAME)
+                    .map(Some)
+                    .map_err(|error: CodecError| StepError::BadInput {
+                        from: spec.from.clone(),
+                        topic: spec.topic.clone(),
+                        error,
+                    })
+            }
         }
     }
 
@@ -69,5 +71,10 @@ impl Inputs<'_> {
 /// A lockstep participant.
 pub trait Participant: Send {
     /// Computes tick `tick` (sim time `sim_time_ns`) from its inputs.
-    fn step(&mut self, tick: u64, sim_time_ns: u64, inputs: &Inputs<'_>) -> Result<Vec<Output>, StepError>;
+    fn step(
+        &mut self,
+        tick: u64,
+        sim_time_ns: u64,
+        inputs: &Inputs<'_>,
+    ) -> Result<Vec<Output>, StepError>;
 }

@@ -85,7 +85,10 @@ impl Roster {
                 return bad(format!("participant `{}` is declared twice", p.name));
             }
             if p.every == 0 {
-                return bad(format!("participant `{}`: rate `every` must be ≥ 1 tick", p.name));
+                return bad(format!(
+                    "participant `{}`: rate `every` must be ≥ 1 tick",
+                    p.name
+                ));
             }
             if p.outputs.is_empty() {
                 return bad(format!("participant `{}` declares no output topic", p.name));
@@ -142,7 +145,7 @@ impl Roster {
 
     /// Participants that run at tick `k`, in causal order.
     pub fn scheduled(&self, k: u64) -> impl Iterator<Item = &ParticipantSpec> {
-        self.participants.iter().filter(move |p| k % p.every == 0)
+        self.participants.iter().filter(move |p| k.is_multiple_of(p.every))
     }
 
     /// The (sender, topic) pairs a complete tick `k` must contain, in causal order.

@@ -19,9 +19,17 @@ pub fn chain_roster(decimate: bool) -> Roster {
     let participants = (0..CHAIN_LEN)
         .map(|i| {
             let inputs = if i == 0 {
-                vec![InputSpec { from: chain_name(CHAIN_LEN - 1), topic: "value".into(), delayed: true }]
+                vec![InputSpec {
+                    from: chain_name(CHAIN_LEN - 1),
+                    topic: "value".into(),
+                    delayed: true,
+                }]
             } else {
-                vec![InputSpec { from: chain_name(i - 1), topic: "value".into(), delayed: false }]
+                vec![InputSpec {
+                    from: chain_name(i - 1),
+                    topic: "value".into(),
+                    delayed: false,
+                }]
             };
             ParticipantSpec {
                 name: chain_name(i),
@@ -31,7 +39,10 @@ pub fn chain_roster(decimate: bool) -> Roster {
             }
         })
         .collect();
-    Roster { participants, observers: vec![] }
+    Roster {
+        participants,
+        observers: vec![],
+    }
 }
 
 /// SplitMix64: the seed mixer used across floe (documented, stable, platform independent).
@@ -67,9 +78,17 @@ impl ChainParticipant {
 }
 
 impl Participant for ChainParticipant {
-    fn step(&mut self, tick: u64, _sim_time_ns: u64, inputs: &Inputs<'_>) -> Result<Vec<Output>, StepError> {
+    fn step(
+        &mut self,
+        tick: u64,
+        _sim_time_ns: u64,
+        inputs: &Inputs<'_>,
+    ) -> Result<Vec<Output>, StepError> {
         if self.fail_at == Some(tick) {
-            return Err(StepError::Core(format!("injected failure in chain{}", self.index)));
+            return Err(StepError::Core(format!(
+                "injected failure in chain{}",
+                self.index
+            )));
         }
         let mut seen = Vec::new();
         for i in 0..inputs.specs.len() {
@@ -84,8 +103,16 @@ impl Participant for ChainParticipant {
         self.state = splitmix64(s);
         let mut all = seen;
         all.extend(std::iter::repeat_n(self.state, self.pad / 8));
-        let value = ChainValue { state: self.state, inputs: all, x: (self.state >> 11) as f64 / (1u64 << 53) as f64 };
-        let flags = if self.end_at == Some(tick) { FLAG_END_OF_RUN } else { 0 };
+        let value = ChainValue {
+            state: self.state,
+            inputs: all,
+            x: (self.state >> 11) as f64 / (1u64 << 53) as f64,
+        };
+        let flags = if self.end_at == Some(tick) {
+            FLAG_END_OF_RUN
+        } else {
+            0
+        };
         Ok(vec![Output::of("value", &value, flags)?])
     }
 }

@@ -28,15 +28,17 @@ use std::path::PathBuf;
 use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
 use std::time::{Duration, Instant};
 
-use floe_schemas::{encode, encoding_schema, BusSample, ClockState, Envelope, StepGrant, SCHEMA_VERSION};
+use floe_schemas::{
+    encode, encoding_schema, BusSample, ClockState, Envelope, StepGrant, SCHEMA_VERSION,
+};
 use zenoh::bytes::Encoding;
 use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
 use crate::{
-    BusError, Inputs, Offer, Participant, Rejections, Roster, RunSummary, SampleStore, TickCollector, TickSample,
-    TickSink,
+    BusError, Inputs, Offer, Participant, Rejections, Roster, RunSummary, SampleStore,
+    TickCollector, TickSample, TickSink,
 };
 
 /// How a process reaches the bus.
@@ -73,22 +75,29 @@ pub fn open_session(opts: &BusOptions) -> Result<zenoh::Session, BusError> {
         None => {
             let mut c = zenoh::Config::default();
             c.insert_json5("mode", "\"peer\"").map_err(zerr)?;
-            c.insert_json5("scouting/multicast/enabled", "false").map_err(zerr)?;
-            c.insert_json5("scouting/gossip/enabled", "true").map_err(zerr)?;
+            c.insert_json5("scouting/multicast/enabled", "false")
+                .map_err(zerr)?;
+            c.insert_json5("scouting/gossip/enabled", "true")
+                .map_err(zerr)?;
             let listen = if opts.listen.is_empty() {
                 vec!["tcp/127.0.0.1:0".to_string()]
             } else {
                 opts.listen.clone()
             };
-            c.insert_json5("listen/endpoints", &json_list(&listen)).map_err(zerr)?;
+            c.insert_json5("listen/endpoints", &json_list(&listen))
+                .map_err(zerr)?;
             c
         }
     };
     if opts.zenoh_config.is_some() && !opts.listen.is_empty() {
-        config.insert_json5("listen/endpoints", &json_list(&opts.listen)).map_err(zerr)?;
+        config
+            .insert_json5("listen/endpoints", &json_list(&opts.listen))
+            .map_err(zerr)?;
     }
     if !opts.connect.is_empty() {
-        config.insert_json5("connect/endpoints", &json_list(&opts.connect)).map_err(zerr)?;
+        config
+            .insert_json5("connect/endpoints", &json_list(&opts.connect))
+            .map_err(zerr)?;
     }
     zenoh::open(config).wait().map_err(zerr)
 }
@@ -100,13 +109,23 @@ fn json_list(items: &[String]) -> String {
 
 /// What the Zenoh callbacks queue for the owning thread (callbacks do nothing else).
 enum Event {
-    Sample { key: String, encoding: String, bytes: Vec<u8> },
-    Token { key: String, present: bool },
+    Sample {
+        key: String,
+        encoding: String,
+        bytes: Vec<u8>,
+    },
+    Token {
+        key: String,
+        present: bool,
+    },
 }
 
 /// `floe/<s>/<name>/<topic>` → (name, topic).
 fn split_key<'a>(key: &'a str, session: &str) -> Option<(&'a str, &'a str)> {
-    let rest = key.strip_prefix("floe/")?.strip_prefix(session)?.strip_prefix('/')?;
+    let rest = key
+        .strip_prefix("floe/")?
+        .strip_prefix(session)?
+        .strip_prefix('/')?;
     let (name, topic) = rest.split_once('/')?;
     if topic.contains('/') {
         return None;
@@ -299,8 +318,13 @@ pub fn run_participant(
             if next_k > g.through_tick {
                 break;
             }
-            let Some(payloads) = store.gather(roster, &spec.inputs, next_k) else { break };
-            let inputs = Inputs { specs: &spec.inputs, payloads: &payloads };
+            let Some(payloads) = store.gather(roster, &spec.inputs, next_k) else {
+                break;
+            };
+            let inputs = Inputs {
+                specs: &spec.inputs,
+                payloads: &payloads,
+            };
             let outputs = participant
                 .step(next_k, next_k * dt_ns, &inputs)
                 .map_err(|e| BusError::ParticipantFailed {
@@ -354,7 +378,9 @@ pub fn run_participant(
                     }
                     continue;
                 }
-                Err(RecvTimeoutError::Disconnected) => return Err(BusError::Zenoh("channel closed".into())),
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(BusError::Zenoh("channel closed".into()))
+                }
             },
         };
         last_event = Instant::now();
@@ -395,7 +421,9 @@ pub fn run_participant(
                     })?;
                     let newer = match &grant {
                         None => true,
-                        Some(old) => g.through_tick >= old.through_tick || g.state != ClockState::Running,
+                        Some(old) => {
+                            g.through_tick >= old.through_tick || g.state != ClockState::Running
+                        }
                     };
                     if newer {
                         grant = Some(g);
@@ -437,6 +465,9 @@ impl Watchdog for NoWatchdog {
 }
 
 /// Runs the lockstep clock over Zenoh. On failure the summary covers the complete ticks.
+// The error carries the summary of what completed before the failure (nothing recorded is
+// lost); it is returned once per run, so its size does not matter.
+#[allow(clippy::result_large_err)]
 pub fn run_clock(
     opts: &BusOptions,
     roster: &Roster,
@@ -460,8 +491,18 @@ struct ClockBus<'a> {
 }
 
 impl ClockBus<'_> {
-    fn grant(&self, through_tick: u64, state: ClockState, reason: &str, dt_ns: u64) -> Result<(), BusError> {
-        let g = StepGrant { through_tick, state, reason: reason.to_string() };
+    fn grant(
+        &self,
+        through_tick: u64,
+        state: ClockState,
+        reason: &str,
+        dt_ns: u64,
+    ) -> Result<(), BusError> {
+        let g = StepGrant {
+            through_tick,
+            state,
+            reason: reason.to_string(),
+        };
         let env = Envelope {
             schema_version: SCHEMA_VERSION,
             session: self.session_id.clone(),
@@ -492,7 +533,11 @@ fn clock_loop(
     let _all = subscribe(&session, &format!("floe/{s}/**"), &tx)?;
     let _tokens = watch_tokens(&session, s, &tx)?;
     let bus = ClockBus {
-        publisher: declare_publisher(&session, floe_schemas::key(s, CLOCK, StepGrant::TOPIC), StepGrant::NAME)?,
+        publisher: declare_publisher(
+            &session,
+            floe_schemas::key(s, CLOCK, StepGrant::TOPIC),
+            StepGrant::NAME,
+        )?,
         session_id: s.to_string(),
     };
     let _alive = session
@@ -514,9 +559,15 @@ fn clock_loop(
                 .filter(|m| !presence.ready.contains(*m))
                 .cloned()
                 .partition(|m| presence.alive.contains(m));
-            return Err(BusError::JoinTimeout { missing, waiting, timeout_s: opts.join_timeout.as_secs_f64() });
+            return Err(BusError::JoinTimeout {
+                missing,
+                waiting,
+                timeout_s: opts.join_timeout.as_secs_f64(),
+            });
         }
-        if let Ok(Event::Token { key, present }) = rx.recv_timeout(left.min(Duration::from_millis(50))) {
+        if let Ok(Event::Token { key, present }) =
+            rx.recv_timeout(left.min(Duration::from_millis(50)))
+        {
             presence.apply(s, &key, present);
         }
     }
@@ -557,18 +608,27 @@ fn clock_loop(
         let ev = match rx.recv_timeout(Duration::from_millis(50)) {
             Ok(ev) => ev,
             Err(RecvTimeoutError::Timeout) => continue,
-            Err(RecvTimeoutError::Disconnected) => return Err(BusError::Zenoh("channel closed".into())),
+            Err(RecvTimeoutError::Disconnected) => {
+                return Err(BusError::Zenoh("channel closed".into()))
+            }
         };
         match ev {
             Event::Token { key, present } => {
                 if let Some(gone) = presence.apply(s, &key, present) {
                     if members.contains(&gone) {
-                        let e = BusError::LostLiveliness { participant: gone, tick: collector.next };
+                        let e = BusError::LostLiveliness {
+                            participant: gone,
+                            tick: collector.next,
+                        };
                         return fail(&bus, e, collector.next);
                     }
                 }
             }
-            Event::Sample { key, encoding, bytes } => {
+            Event::Sample {
+                key,
+                encoding,
+                bytes,
+            } => {
                 let Some((sender, topic)) = split_key(&key, s) else {
                     rej.unknown_sender += 1;
                     continue;
@@ -596,7 +656,10 @@ fn clock_loop(
                     rej.foreign_session += 1;
                     continue;
                 }
-                if env.sender != sender || env.topic != topic || !spec.outputs.iter().any(|t| t == topic) {
+                if env.sender != sender
+                    || env.topic != topic
+                    || !spec.outputs.iter().any(|t| t == topic)
+                {
                     rej.mismatched_key += 1;
                     continue;
                 }
@@ -623,7 +686,9 @@ fn clock_loop(
                     if collector.finished() {
                         break;
                     }
-                    if want > through && (want - through >= window / 2 || want == collector.final_tick) {
+                    if want > through
+                        && (want - through >= window / 2 || want == collector.final_tick)
+                    {
                         through = want;
                         bus.grant(through, ClockState::Running, "", cfg.dt_ns)?;
                     }
@@ -631,8 +696,17 @@ fn clock_loop(
             }
         }
     }
-    let reason = if collector.ended_by_flag { "ended by a participant" } else { "last tick reached" };
-    bus.grant(collector.final_tick, ClockState::Finished, reason, cfg.dt_ns)?;
+    let reason = if collector.ended_by_flag {
+        "ended by a participant"
+    } else {
+        "last tick reached"
+    };
+    bus.grant(
+        collector.final_tick,
+        ClockState::Finished,
+        reason,
+        cfg.dt_ns,
+    )?;
     // Give the grant a moment to leave before the session closes.
     std::thread::sleep(Duration::from_millis(20));
     Ok(())

@@ -28,15 +28,31 @@ pub struct Injection {
 impl std::str::FromStr for Injection {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        let (what, tick) = s.rsplit_once('@').ok_or_else(|| format!("`{s}`: expected KIND[:PARTICIPANT]@TICK"))?;
-        let tick = tick.parse().map_err(|_| format!("`{s}`: tick `{tick}` is not a whole number"))?;
+        let (what, tick) = s
+            .rsplit_once('@')
+            .ok_or_else(|| format!("`{s}`: expected KIND[:PARTICIPANT]@TICK"))?;
+        let tick = tick
+            .parse()
+            .map_err(|_| format!("`{s}`: tick `{tick}` is not a whole number"))?;
         let (kind, target) = what.split_once(':').unwrap_or((what, "chain2"));
-        const KINDS: &[&str] =
-            &["garbage", "truncated", "version", "foreign-session", "unknown-sender", "mismatch", "stale", "flood"];
+        const KINDS: &[&str] = &[
+            "garbage",
+            "truncated",
+            "version",
+            "foreign-session",
+            "unknown-sender",
+            "mismatch",
+            "stale",
+            "flood",
+        ];
         if !KINDS.contains(&kind) {
             return Err(format!("`{kind}`: expected one of {}", KINDS.join(", ")));
         }
-        Ok(Injection { kind: kind.into(), target: target.into(), tick })
+        Ok(Injection {
+            kind: kind.into(),
+            target: target.into(),
+            tick,
+        })
     }
 }
 
@@ -50,7 +66,11 @@ pub struct Injector {
 }
 
 fn envelope(session: &str, sender: &str, tick: u64) -> Envelope {
-    let v = ChainValue { state: 0xdead_beef, inputs: vec![1, 2, 3], x: 0.5 };
+    let v = ChainValue {
+        state: 0xdead_beef,
+        inputs: vec![1, 2, 3],
+        x: 0.5,
+    };
     Envelope {
         schema_version: SCHEMA_VERSION,
         session: session.into(),
@@ -64,22 +84,39 @@ fn envelope(session: &str, sender: &str, tick: u64) -> Envelope {
 }
 
 impl Injector {
-    pub fn new(opts: &floe_bus::BusOptions, pending: Vec<Injection>) -> Result<Self, floe_bus::BusError> {
+    pub fn new(
+        opts: &floe_bus::BusOptions,
+        pending: Vec<Injection>,
+    ) -> Result<Self, floe_bus::BusError> {
         let mut o = opts.clone();
         o.listen = vec![];
         let session = floe_bus::open_session(&o)?;
-        Ok(Injector { session, session_id: opts.session.clone(), pending, published: 0 })
+        Ok(Injector {
+            session,
+            session_id: opts.session.clone(),
+            pending,
+            published: 0,
+        })
     }
 
     fn put(&mut self, participant: &str, bytes: Vec<u8>) {
         let key = format!("floe/{}/{participant}/value", self.session_id);
-        let _ = self.session.put(key, bytes).congestion_control(CongestionControl::Block).wait();
+        let _ = self
+            .session
+            .put(key, bytes)
+            .congestion_control(CongestionControl::Block)
+            .wait();
         self.published += 1;
     }
 
     /// Publishes every injection due at `tick`.
     pub fn at(&mut self, tick: u64) {
-        let due: Vec<Injection> = self.pending.iter().filter(|i| tick >= i.tick).cloned().collect();
+        let due: Vec<Injection> = self
+            .pending
+            .iter()
+            .filter(|i| tick >= i.tick)
+            .cloned()
+            .collect();
         self.pending.retain(|i| tick < i.tick);
         let s = self.session_id.clone();
         for inj in due {
@@ -105,14 +142,26 @@ impl Injector {
                     e.schema_version = SCHEMA_VERSION + 1;
                     self.put(t, e.to_bytes().unwrap());
                 }
-                "foreign-session" => self.put(t, envelope("another-session", t, tick + 1).to_bytes().unwrap()),
-                "unknown-sender" => self.put("intruder", envelope(&s, "intruder", tick + 1).to_bytes().unwrap()),
+                "foreign-session" => self.put(
+                    t,
+                    envelope("another-session", t, tick + 1).to_bytes().unwrap(),
+                ),
+                "unknown-sender" => self.put(
+                    "intruder",
+                    envelope(&s, "intruder", tick + 1).to_bytes().unwrap(),
+                ),
                 "mismatch" => self.put(t, envelope(&s, "chain1", tick + 1).to_bytes().unwrap()),
                 "stale" => self.put(t, envelope(&s, t, 0).to_bytes().unwrap()),
                 "flood" => {
                     for i in 0..1000 {
-                        self.put(t, envelope("another-session", t, tick + i).to_bytes().unwrap());
-                        self.put("intruder", envelope(&s, "intruder", tick + i).to_bytes().unwrap());
+                        self.put(
+                            t,
+                            envelope("another-session", t, tick + i).to_bytes().unwrap(),
+                        );
+                        self.put(
+                            "intruder",
+                            envelope(&s, "intruder", tick + i).to_bytes().unwrap(),
+                        );
                     }
                 }
                 _ => {}

@@ -25,8 +25,14 @@ impl std::str::FromStr for Fault {
         let (p, t) = s
             .split_once('@')
             .ok_or_else(|| format!("`{s}`: expected PARTICIPANT@TICK"))?;
-        let tick = t.parse().map_err(|_| format!("`{s}`: tick `{t}` is not a whole number"))?;
-        Ok(Fault { participant: p.to_string(), tick, kill: true })
+        let tick = t
+            .parse()
+            .map_err(|_| format!("`{s}`: tick `{t}` is not a whole number"))?;
+        Ok(Fault {
+            participant: p.to_string(),
+            tick,
+            kill: true,
+        })
     }
 }
 
@@ -52,11 +58,18 @@ pub fn spawn_floe(name: &str, args: &[String]) -> std::io::Result<ChildProc> {
         .stdout(Stdio::null())
         .stderr(Stdio::inherit())
         .spawn()?;
-    Ok(ChildProc { name: name.to_string(), child })
+    Ok(ChildProc {
+        name: name.to_string(),
+        child,
+    })
 }
 
 /// Starts an arbitrary command (a Python participant, say).
-pub fn spawn_command(name: &str, argv: &[String], extra_args: &[String]) -> std::io::Result<ChildProc> {
+pub fn spawn_command(
+    name: &str,
+    argv: &[String],
+    extra_args: &[String],
+) -> std::io::Result<ChildProc> {
     let (prog, rest) = argv
         .split_first()
         .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "empty command"))?;
@@ -67,11 +80,17 @@ pub fn spawn_command(name: &str, argv: &[String], extra_args: &[String]) -> std:
         .stdout(Stdio::null())
         .stderr(Stdio::inherit())
         .spawn()?;
-    Ok(ChildProc { name: name.to_string(), child })
+    Ok(ChildProc {
+        name: name.to_string(),
+        child,
+    })
 }
 
 fn signal(pid: u32, sig: &str) {
-    let _ = Command::new("kill").arg(format!("-{sig}")).arg(pid.to_string()).status();
+    let _ = Command::new("kill")
+        .arg(format!("-{sig}"))
+        .arg(pid.to_string())
+        .status();
 }
 
 /// The watchdog over the children of a run.
@@ -86,7 +105,12 @@ pub struct Children {
 
 impl Children {
     pub fn new(procs: Vec<ChildProc>, faults: Vec<Fault>) -> Self {
-        Children { procs, injector: None, faults, injected: Vec::new() }
+        Children {
+            procs,
+            injector: None,
+            faults,
+            injected: Vec::new(),
+        }
     }
 
     /// Waits up to `grace` for every child to exit, then kills the rest (and resumes stopped
@@ -101,7 +125,9 @@ impl Children {
                         out.push((p.name.clone(), st.to_string()));
                         break;
                     }
-                    Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(10)),
+                    Ok(None) if Instant::now() < deadline => {
+                        std::thread::sleep(Duration::from_millis(10))
+                    }
                     _ => {
                         let _ = p.child.kill();
                         signal(p.child.id(), "CONT");
@@ -141,13 +167,18 @@ impl Watchdog for Children {
                     } else {
                         signal(p.child.id(), "STOP");
                     }
-                    self.injected.push((f.participant.clone(), tick, Instant::now()));
+                    self.injected
+                        .push((f.participant.clone(), tick, Instant::now()));
                 }
             }
         }
         for p in &mut self.procs {
             if let Ok(Some(st)) = p.child.try_wait() {
-                return Some(BusError::Exited { participant: p.name.clone(), tick, status: st.to_string() });
+                return Some(BusError::Exited {
+                    participant: p.name.clone(),
+                    tick,
+                    status: st.to_string(),
+                });
             }
         }
         None

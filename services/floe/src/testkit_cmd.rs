@@ -99,8 +99,18 @@ fn run_chain_result(a: &ChainArgs) -> anyhow::Result<ChainResult> {
                 o.listen.clear();
                 children.injector = Some(crate::inject::Injector::new(&o, a.inject.clone())?);
             }
-            let cfg = ClockConfig { last_tick, dt_ns: DT_NS, window: 8 };
-            let r = floe_bus::run_clock(&bus.options(&session), &roster, &cfg, &mut NullSink, &mut children);
+            let cfg = ClockConfig {
+                last_tick,
+                dt_ns: DT_NS,
+                window: 8,
+            };
+            let r = floe_bus::run_clock(
+                &bus.options(&session),
+                &roster,
+                &cfg,
+                &mut NullSink,
+                &mut children,
+            );
             if let Some((p, tick, at)) = children.injected.first() {
                 let d = at.elapsed().as_secs_f64();
                 eprintln!("floe: injected fault into {p} at tick {tick}; run ended {d:.3} s later");
@@ -145,13 +155,24 @@ fn report(a: &ChainArgs, result: ChainResult, t0: Instant) -> anyhow::Result<i32
     }
 }
 
-pub fn participant(name: &str, seed: u64, decimate: bool, pad: usize, bus: &BusArgs) -> anyhow::Result<i32> {
+pub fn participant(
+    name: &str,
+    seed: u64,
+    decimate: bool,
+    pad: usize,
+    bus: &BusArgs,
+) -> anyhow::Result<i32> {
     let roster = chain_roster(decimate);
     let index: usize = name
         .strip_prefix("chain")
         .and_then(|i| i.parse().ok())
         .filter(|i| *i < CHAIN_LEN)
-        .with_context(|| format!("`{name}` is not a chain participant (chain0 … chain{})", CHAIN_LEN - 1))?;
+        .with_context(|| {
+            format!(
+                "`{name}` is not a chain participant (chain0 … chain{})",
+                CHAIN_LEN - 1
+            )
+        })?;
     let session = bus.session.clone().context("--session is required")?;
     let mut p = ChainParticipant::new(index, seed);
     p.pad = pad;

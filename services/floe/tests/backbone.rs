@@ -18,7 +18,10 @@ struct Run {
 
 fn floe(args: &[&str]) -> Run {
     let t = Instant::now();
-    let out = Command::new(env!("CARGO_BIN_EXE_floe")).args(args).output().expect("floe runs");
+    let out = Command::new(env!("CARGO_BIN_EXE_floe"))
+        .args(args)
+        .output()
+        .expect("floe runs");
     Run {
         code: out.status.code().unwrap_or(-1),
         stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -35,7 +38,11 @@ fn chain(args: &[&str]) -> Run {
 
 fn digest(r: &Run) -> String {
     assert_eq!(r.code, 0, "run failed: {}", r.stderr);
-    let line = r.stdout.lines().find(|l| l.starts_with("digest ")).expect("digest line");
+    let line = r
+        .stdout
+        .lines()
+        .find(|l| l.starts_with("digest "))
+        .expect("digest line");
     line.split_whitespace().nth(1).unwrap().to_string()
 }
 
@@ -67,21 +74,57 @@ fn failure_line(r: &Run) -> String {
 #[test]
 fn same_digest_in_process_and_over_zenoh_three_times() {
     let _g = ZENOH.lock().unwrap_or_else(|e| e.into_inner());
-    let reference = digest(&chain(&["--transport", "in-process", "--ticks", "1500", "--seed", "11"]));
+    let reference = digest(&chain(&[
+        "--transport",
+        "in-process",
+        "--ticks",
+        "1500",
+        "--seed",
+        "11",
+    ]));
     for i in 0..3 {
-        let z = digest(&chain(&["--transport", "zenoh", "--ticks", "1500", "--seed", "11"]));
-        assert_eq!(z, reference, "zenoh run {i} differs from the in-process run");
+        let z = digest(&chain(&[
+            "--transport",
+            "zenoh",
+            "--ticks",
+            "1500",
+            "--seed",
+            "11",
+        ]));
+        assert_eq!(
+            z, reference,
+            "zenoh run {i} differs from the in-process run"
+        );
     }
     // Another seed gives another digest (the digest is not constant).
-    let other = digest(&chain(&["--transport", "in-process", "--ticks", "1500", "--seed", "12"]));
+    let other = digest(&chain(&[
+        "--transport",
+        "in-process",
+        "--ticks",
+        "1500",
+        "--seed",
+        "12",
+    ]));
     assert_ne!(other, reference);
 }
 
 #[test]
 fn multi_rate_roster_is_deterministic_across_transports() {
     let _g = ZENOH.lock().unwrap_or_else(|e| e.into_inner());
-    let a = digest(&chain(&["--transport", "in-process", "--ticks", "999", "--decimate"]));
-    let b = digest(&chain(&["--transport", "zenoh", "--ticks", "999", "--decimate"]));
+    let a = digest(&chain(&[
+        "--transport",
+        "in-process",
+        "--ticks",
+        "999",
+        "--decimate",
+    ]));
+    let b = digest(&chain(&[
+        "--transport",
+        "zenoh",
+        "--ticks",
+        "999",
+        "--decimate",
+    ]));
     assert_eq!(a, b);
 }
 
@@ -95,7 +138,10 @@ fn killed_participant_ends_the_run_within_two_seconds() {
     let line = failure_line(&r);
     assert!(line.contains("`chain2`"), "{line}");
     assert!(line.contains("at tick"), "{line}");
-    assert!(line.contains("lost liveliness") || line.contains("exited"), "{line}");
+    assert!(
+        line.contains("lost liveliness") || line.contains("exited"),
+        "{line}"
+    );
     let d = detection_s(&r);
     assert!(d < 2.0, "detected after {d} s (bound 2 s)");
 }
@@ -105,22 +151,42 @@ fn killed_participant_ends_the_run_within_two_seconds() {
 #[test]
 fn stopped_participant_ends_the_run_at_the_tick_timeout() {
     let _g = ZENOH.lock().unwrap_or_else(|e| e.into_inner());
-    let r = chain(&["--ticks", "100000", "--stop", "chain1@300", "--tick-timeout", "2"]);
+    let r = chain(&[
+        "--ticks",
+        "100000",
+        "--stop",
+        "chain1@300",
+        "--tick-timeout",
+        "2",
+    ]);
     assert_eq!(r.code, 1, "{}", r.stderr);
     let line = failure_line(&r);
     assert!(line.contains("`chain1` did not answer tick"), "{line}");
     assert!(line.contains("within 2.0 s (tick timeout)"), "{line}");
     let d = detection_s(&r);
-    assert!((1.9..3.5).contains(&d), "detected after {d} s (tick timeout 2 s)");
+    assert!(
+        (1.9..3.5).contains(&d),
+        "detected after {d} s (tick timeout 2 s)"
+    );
 }
 
 #[test]
 fn missing_participant_ends_the_run_at_the_join_timeout() {
     let _g = ZENOH.lock().unwrap_or_else(|e| e.into_inner());
-    let r = chain(&["--ticks", "100", "--absent", "chain3", "--join-timeout", "3"]);
+    let r = chain(&[
+        "--ticks",
+        "100",
+        "--absent",
+        "chain3",
+        "--join-timeout",
+        "3",
+    ]);
     assert_eq!(r.code, 1, "{}", r.stderr);
     let line = failure_line(&r);
-    assert!(line.contains("join timeout after 3.0 s: missing participant(s): chain3"), "{line}");
+    assert!(
+        line.contains("join timeout after 3.0 s: missing participant(s): chain3"),
+        "{line}"
+    );
     assert!(r.wall_s < 3.0 + 4.0, "took {} s", r.wall_s);
 }
 
@@ -128,26 +194,62 @@ fn missing_participant_ends_the_run_at_the_join_timeout() {
 fn bad_samples_on_a_participant_topic_are_typed_errors() {
     let _g = ZENOH.lock().unwrap_or_else(|e| e.into_inner());
     let cases = [
-        ("garbage:chain2@200", "bad sample from `chain2` on topic `value` at tick", ""),
-        ("truncated:chain3@200", "bad sample from `chain3` on topic `value` at tick", "truncated"),
-        ("version:chain1@200", "bad sample from `chain1` on topic `value` at tick", "schema version 2"),
+        (
+            "garbage:chain2@200",
+            "bad sample from `chain2` on topic `value` at tick",
+            "",
+        ),
+        (
+            "truncated:chain3@200",
+            "bad sample from `chain3` on topic `value` at tick",
+            "truncated",
+        ),
+        (
+            "version:chain1@200",
+            "bad sample from `chain1` on topic `value` at tick",
+            "schema version 2",
+        ),
     ];
     for (inj, want, detail) in cases {
         let r = chain(&["--ticks", "100000", "--inject", inj]);
         assert_eq!(r.code, 1, "{inj}: {}", r.stderr);
         let line = failure_line(&r);
-        assert!(line.contains(want) && line.contains(detail), "{inj}: {line}");
+        assert!(
+            line.contains(want) && line.contains(detail),
+            "{inj}: {line}"
+        );
     }
 }
 
 #[test]
 fn foreign_samples_are_counted_and_do_not_change_the_digest() {
     let _g = ZENOH.lock().unwrap_or_else(|e| e.into_inner());
-    let clean = digest(&chain(&["--transport", "in-process", "--ticks", "2500", "--seed", "5"]));
+    let clean = digest(&chain(&[
+        "--transport",
+        "in-process",
+        "--ticks",
+        "2500",
+        "--seed",
+        "5",
+    ]));
     let r = chain(&[
-        "--ticks", "2500", "--seed", "5", "--inject", "flood@100", "--inject", "mismatch@200",
-        "--inject", "stale@300", "--inject", "unknown-sender@400",
+        "--ticks",
+        "2500",
+        "--seed",
+        "5",
+        "--inject",
+        "flood@100",
+        "--inject",
+        "mismatch@200",
+        "--inject",
+        "stale@300",
+        "--inject",
+        "unknown-sender@400",
     ]);
     assert_eq!(digest(&r), clean);
-    assert!(samples_rejected(&r) >= 2003, "rejected {}", samples_rejected(&r));
+    assert!(
+        samples_rejected(&r) >= 2003,
+        "rejected {}",
+        samples_rejected(&r)
+    );
 }

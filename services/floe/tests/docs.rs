@@ -28,14 +28,15 @@ fn paths_in(text: &str) -> Vec<String> {
             continue;
         }
         let c = chunk.trim();
-        let looks = (c.contains('/') || c.ends_with(".md") || c.ends_with(".toml") || c.ends_with(".rs"))
-            && !c.contains(' ')
-            && !c.contains("://")
-            && !c.starts_with("floe/")
-            && !c.contains('<')
-            && !c.contains('*')
-            && !c.starts_with("--")
-            && !c.starts_with("tcp/");
+        let looks =
+            (c.contains('/') || c.ends_with(".md") || c.ends_with(".toml") || c.ends_with(".rs"))
+                && !c.contains(' ')
+                && !c.contains("://")
+                && !c.starts_with("floe/")
+                && !c.contains('<')
+                && !c.contains('*')
+                && !c.starts_with("--")
+                && !c.starts_with("tcp/");
         if looks {
             out.push(c.trim_end_matches(':').to_string());
         }
@@ -46,9 +47,15 @@ fn paths_in(text: &str) -> Vec<String> {
 fn check(doc: &str) {
     let text = std::fs::read_to_string(root().join(doc)).unwrap();
     let paths = paths_in(&text);
-    assert!(paths.len() > 5, "{doc} names suspiciously few paths: {paths:?}");
+    assert!(
+        paths.len() > 5,
+        "{doc} names suspiciously few paths: {paths:?}"
+    );
     let missing: Vec<&String> = paths.iter().filter(|p| !root().join(p).exists()).collect();
-    assert!(missing.is_empty(), "{doc} names paths that do not exist: {missing:?}");
+    assert!(
+        missing.is_empty(),
+        "{doc} names paths that do not exist: {missing:?}"
+    );
 }
 
 #[test]
