@@ -145,7 +145,9 @@ impl Roster {
 
     /// Participants that run at tick `k`, in causal order.
     pub fn scheduled(&self, k: u64) -> impl Iterator<Item = &ParticipantSpec> {
-        self.participants.iter().filter(move |p| k.is_multiple_of(p.every))
+        self.participants
+            .iter()
+            .filter(move |p| k.is_multiple_of(p.every))
     }
 
     /// The (sender, topic) pairs a complete tick `k` must contain, in causal order.

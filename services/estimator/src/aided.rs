@@ -13,7 +13,28 @@
 //! `w_b` is white with density `n_b` (PSD `n_b²`). USBL/GPS position fixes are measurements of
 //! `p` with the standard deviation the fix carries; the depth, heading and DVL updates are the
 //! thesis' (eq. 3.9). The biases are observable through the heading (gyro z), the depth and
-//! DVL coupling (gyro x/y, with the Jacobian linearisation) and the DVL (accelerometer).
+//! DVL coupling (gyro x/y, with the Jacobian linearisation, or through gravity with the
+//! specific-force model) and the DVL (accelerometer).
+//!
+//! ## Coloured measurement errors as states (optional)
+//!
+//! Thesis Table 3.2 gives every navigation sensor a slowly varying Gauss–Markov error
+//! (eq. 3.1, 3.2) beside its white noise — for the DVL 0.3 m/s with μ = 0.1 s⁻¹, sixty times
+//! its white σ. A filter that treats such an error as white (`R = σ²` of Table 3.1) is
+//! certain of a velocity that is wrong by tenths of m/s for tens of seconds; it dead-reckons
+//! on it and weighs a position fix as if the fix were the only uncertain quantity. With
+//! [`AidedConfig::measurement_errors`] the aided filter carries these errors as five more
+//! states (20 in all), each `ε̇ = −ε/τ + w`, `E[w w] = 2σ²/τ` (stationary standard deviation
+//! σ), and the measurements become
+//!
+//! ```text
+//! y_DVL = v + ε_DVL + white,   y_compass + D = ψ + ε_ψ + white,   y_PG = D + ε_D + white
+//! ```
+//!
+//! with `R` the white part only. A USBL fix then corrects the DVL error that caused the
+//! drift, not only the position. The error states are decoupled from the navigation states in
+//! the dynamics, so their transition `e^{−h/τ}` and noise `σ² (1 − e^{−2h/τ})` are exact
+//! and cost nothing; only the updates couple them.
 
 use crate::error::ConfigError;
 use serde::{Deserialize, Serialize};
@@ -38,6 +59,71 @@ impl BiasModel {
     }
 }
 
+/// A first-order Gauss–Markov measurement error (thesis eq. 3.1) carried as a filter state,
+/// in the unit of its measurement (m/s, rad, m).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ColouredError {
+    /// Stationary standard deviation σ (also the initial standard deviation of the state; the
+    /// estimate starts at zero).
+    pub stationary_std: f64,
+    /// Correlation time τ \[s\] (thesis eq. 3.1 with μ = 1/τ).
+    pub tau_s: f64,
+}
+
+impl ColouredError {
+    /// The pole `β = 1/τ` \[1/s\].
+    pub fn beta_per_s(&self) -> f64 {
+        1.0 / self.tau_s
+    }
+
+    /// The driving-noise PSD `2σ²/τ` that keeps the stationary variance at σ².
+    pub fn psd(&self) -> f64 {
+        2.0 * self.stationary_std * self.stationary_std / self.tau_s
+    }
+
+    fn validate(&self, path: &str, unit: &str) -> Result<(), ConfigError> {
+        let s = self.stationary_std;
+        if !(s.is_finite() && s > 0.0) {
+            return Err(ConfigError::new(
+                format!("{path}.stationary_std"),
+                s,
+                &format!("finite and > 0 {unit}"),
+            ));
+        }
+        let t = self.tau_s;
+        if !(t.is_finite() && t > 0.0) {
+            return Err(ConfigError::new(
+                format!("{path}.tau_s"),
+                t,
+                "finite and > 0 s",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The coloured errors of the DVL (per axis, body frame), the compass and the pressure gauge
+/// as filter states (see the module documentation). State order after the biases:
+/// `[ε_u, ε_v, ε_w, ε_ψ, ε_D]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasurementErrorStates {
+    /// DVL velocity error, each body axis [m/s].
+    pub dvl: ColouredError,
+    /// Compass heading error \[rad\].
+    pub heading: ColouredError,
+    /// Pressure-gauge depth error \[m\].
+    pub depth: ColouredError,
+}
+
+impl MeasurementErrorStates {
+    /// The five error states in state order `[u, v, w, ψ, D]`.
+    pub fn states(&self) -> [ColouredError; 5] {
+        [self.dvl, self.dvl, self.dvl, self.heading, self.depth]
+    }
+}
+
 /// Parameters of the aided mode (`mode = "aided"`). None of these come from the thesis.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -51,6 +137,10 @@ pub struct AidedConfig {
     pub gyro_bias_p0_sigma_radps: f64,
     /// Initial accelerometer-bias standard deviation [m/s²] (the estimate starts at zero).
     pub accel_bias_p0_sigma_mps2: f64,
+    /// The sensors' coloured errors as states (20-state filter); `None` (absent from the
+    /// scenario file) keeps the 15-state filter, whose depth, heading and DVL errors are white
+    /// with the σ of `measurement_noise`.
+    pub measurement_errors: Option<MeasurementErrorStates>,
 }
 
 impl AidedConfig {
@@ -65,6 +155,7 @@ impl AidedConfig {
             accel_bias_density_mps2_per_sqrt_s: 1e-4,
             gyro_bias_p0_sigma_radps: 0.01,
             accel_bias_p0_sigma_mps2: 0.05,
+            measurement_errors: None,
         }
     }
 
@@ -117,6 +208,12 @@ impl AidedConfig {
                     &format!("finite and > 0 {unit}"),
                 ));
             }
+        }
+        if let Some(m) = &self.measurement_errors {
+            let p = format!("{prefix}.measurement_errors");
+            m.dvl.validate(&format!("{p}.dvl"), "m/s")?;
+            m.heading.validate(&format!("{p}.heading"), "rad")?;
+            m.depth.validate(&format!("{p}.depth"), "m")?;
         }
         Ok(())
     }

@@ -15,7 +15,8 @@ pub enum Mode {
     /// [`crate::Estimate::ignored_position_fixes`]).
     Thesis,
     /// 15 states (the 9 plus gyro and accelerometer biases) and USBL/GPS position fixes
-    /// (thesis Fig. 4.27); parameters in [`EstimatorConfig::aided`].
+    /// (thesis Fig. 4.27), 20 with the coloured DVL, compass and depth errors as states;
+    /// parameters in [`EstimatorConfig::aided`].
     Aided,
 }
 
@@ -281,7 +282,7 @@ impl EstimatorConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::aided::BiasModel;
+    use crate::aided::{BiasModel, ColouredError, MeasurementErrorStates};
 
     #[test]
     fn thesis_values() {
@@ -300,7 +301,7 @@ mod tests {
     #[test]
     fn validation_names_the_field() {
         type Edit = fn(&mut EstimatorConfig);
-        let cases: [(Edit, &str); 12] = [
+        let cases: [(Edit, &str); 14] = [
             (|c| c.gravity_mps2 = 0.0, "estimator.gravity_mps2"),
             (|c| c.p0_diag[4] = 0.0, "estimator.p0_diag[4]"),
             (|c| c.q_psd_diag[8] = -1.0, "estimator.q_psd_diag[8]"),
@@ -341,6 +342,22 @@ mod tests {
                 },
                 "estimator.linearisation",
             ),
+            (
+                |c| {
+                    *c = EstimatorConfig::thesis_aided(0.0);
+                    c.aided.as_mut().unwrap().measurement_errors = Some(errors(0.0, 10.0));
+                },
+                "estimator.aided.measurement_errors.dvl.stationary_std",
+            ),
+            (
+                |c| {
+                    *c = EstimatorConfig::thesis_aided(0.0);
+                    let mut e = errors(0.3, 10.0);
+                    e.depth.tau_s = f64::INFINITY;
+                    c.aided.as_mut().unwrap().measurement_errors = Some(e);
+                },
+                "estimator.aided.measurement_errors.depth.tau_s",
+            ),
         ];
         for (edit, field) in cases {
             let mut c = EstimatorConfig::thesis(0.0);
@@ -351,8 +368,28 @@ mod tests {
         }
     }
 
+    fn errors(std: f64, tau_s: f64) -> MeasurementErrorStates {
+        let e = ColouredError {
+            stationary_std: std,
+            tau_s,
+        };
+        MeasurementErrorStates {
+            dvl: e,
+            heading: e,
+            depth: e,
+        }
+    }
+
     #[test]
     fn serde_round_trip_and_unknown_fields() {
+        let mut with_errors = EstimatorConfig::thesis_aided(0.05);
+        with_errors.aided.as_mut().unwrap().measurement_errors = Some(errors(0.3, 10.0));
+        let s = serde_json::to_string(&with_errors).unwrap();
+        assert!(s.contains(r#""measurement_errors":{"dvl":{"stationary_std":0.3,"tau_s":10.0}"#));
+        assert_eq!(
+            serde_json::from_str::<EstimatorConfig>(&s).unwrap(),
+            with_errors
+        );
         let c = EstimatorConfig::thesis_aided(0.05);
         let s = serde_json::to_string(&c).unwrap();
         assert!(s.contains("\"mode\":\"aided\""));

@@ -35,6 +35,13 @@ pub const THETA_IDX: usize = 3;
 pub const V_IDX: usize = 6;
 pub const BG_IDX: usize = 9;
 pub const BA_IDX: usize = 12;
+/// The coloured measurement errors of the 20-state aided filter ([`crate::aided`]):
+/// DVL `[ε_u, ε_v, ε_w]`, compass `ε_ψ`, pressure gauge `ε_D`.
+pub const DVL_ERR_IDX: usize = 15;
+pub const HEADING_ERR_IDX: usize = 18;
+pub const DEPTH_ERR_IDX: usize = 19;
+/// Number of coloured measurement-error states.
+pub const N_ERR: usize = 5;
 
 /// One IMU input `u = [ω_m, a_m]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -68,6 +75,14 @@ pub struct BiasParams {
     pub q_ba: f64,
 }
 
+/// Coloured measurement-error states (present iff `N = 20`): pole `β = 1/τ` [1/s] and
+/// driving PSD `2σ²/τ` of each, in state order `[u, v, w, ψ, D]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorStateParams {
+    pub beta: [f64; N_ERR],
+    pub q: [f64; N_ERR],
+}
+
 /// The model constants, resolved from the configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Model {
@@ -80,8 +95,10 @@ pub struct Model {
     pub q_gyro: f64,
     /// Accelerometer white-noise PSD [(m/s²)²/Hz].
     pub q_accel: f64,
-    /// Present iff `N = 15`.
+    /// Present iff `N ≥ 15`.
     pub bias: Option<BiasParams>,
+    /// Present iff `N = 20`.
+    pub errors: Option<ErrorStateParams>,
 }
 
 /// Filter state: estimate, covariance, time, held IMU sample.
@@ -108,6 +125,7 @@ fn set_block<const N: usize>(m: &mut SMatrix<f64, N, N>, r: usize, c: usize, b: 
 
 impl<const N: usize> Filter<N> {
     const HAS_BIAS: bool = N >= 15;
+    const HAS_ERRORS: bool = N > DEPTH_ERR_IDX;
 
     /// A filter at `x0` with `P₀ = p0`, at time `t_s`. Checks `P₀` and the pitch.
     pub fn new(
@@ -176,6 +194,11 @@ impl<const N: usize> Filter<N> {
                 dx[i] = -b.beta * x[i];
             }
         }
+        if let Some(e) = self.model.errors {
+            for j in 0..N_ERR {
+                dx[DVL_ERR_IDX + j] = -e.beta[j] * x[DVL_ERR_IDX + j];
+            }
+        }
         dx
     }
 
@@ -207,6 +230,11 @@ impl<const N: usize> Filter<N> {
             set_block(&mut f, V_IDX, BA_IDX, &-Matrix3::identity());
             for i in BG_IDX..BA_IDX + 3 {
                 f[(i, i)] = -b.beta;
+            }
+        }
+        if let Some(e) = self.model.errors {
+            for j in 0..N_ERR {
+                f[(DVL_ERR_IDX + j, DVL_ERR_IDX + j)] = -e.beta[j];
             }
         }
         f
@@ -246,6 +274,11 @@ impl<const N: usize> Filter<N> {
                 q[(BA_IDX + i, BA_IDX + i)] = b.q_ba;
             }
         }
+        if let Some(e) = m.errors {
+            for j in 0..N_ERR {
+                q[(DVL_ERR_IDX + j, DVL_ERR_IDX + j)] = e.q[j];
+            }
+        }
         q
     }
 
@@ -262,6 +295,8 @@ impl<const N: usize> Filter<N> {
             // Thesis hot path: A² = 0 (only the R block), exact closed form.
             let d = discretise::closed_form_nilpotent(&a, &qc, h);
             (d.phi, d.qd)
+        } else if let Some(e) = self.model.errors {
+            discretise_with_error_states(&a, &qc, h, &e)
         } else {
             discretise::series(&a, &qc, h)
         };
@@ -311,6 +346,69 @@ impl<const N: usize> Filter<N> {
         Ok(nis)
     }
 
+    /// Update of `M` measurements `y_c = x[idx_c] (+ x[err_c] with error states) + white`:
+    /// without the coloured error states this is [`Filter::update`] (the same arithmetic);
+    /// with them `H` has a second 1 in each row, at the error state `err[c]`.
+    pub fn update_measurement<const M: usize>(
+        &mut self,
+        tick: u64,
+        stage: Stage,
+        idx: [usize; M],
+        err: [usize; M],
+        nu: SVector<f64, M>,
+        r: SVector<f64, M>,
+    ) -> Result<f64, EstimatorError> {
+        if !Self::HAS_ERRORS {
+            return self.update(tick, stage, idx, nu, r);
+        }
+        let mut h = SMatrix::<f64, M, N>::zeros();
+        for c in 0..M {
+            h[(c, idx[c])] = 1.0;
+            h[(c, err[c])] = 1.0;
+        }
+        self.update_h(tick, stage, &h, nu, r)
+    }
+
+    /// The predicted measurement error `x[i]` of an error state (0 without error states).
+    pub fn measurement_error(&self, i: usize) -> f64 {
+        if Self::HAS_ERRORS {
+            self.x[i]
+        } else {
+            0.0
+        }
+    }
+
+    /// Joseph-form update with a general measurement matrix `H` (M×N), innovation `nu` and
+    /// measurement variances `r`. Returns the NIS.
+    pub fn update_h<const M: usize>(
+        &mut self,
+        tick: u64,
+        stage: Stage,
+        h: &SMatrix<f64, M, N>,
+        nu: SVector<f64, M>,
+        r: SVector<f64, M>,
+    ) -> Result<f64, EstimatorError> {
+        let pht = self.p * h.transpose();
+        let mut s = h * pht;
+        for c in 0..M {
+            s[(c, c)] += r[c];
+        }
+        let chol = Cholesky::new(s).ok_or(EstimatorError::NotPositiveDefinite {
+            tick,
+            stage,
+            t_s: self.t_s,
+        })?;
+        let nis = nu.dot(&chol.solve(&nu));
+        let k = pht * chol.inverse();
+        self.x += k * nu;
+        let ikh = SMatrix::<f64, N, N>::identity() - k * h;
+        let kr = SMatrix::<f64, N, M>::from_fn(|a, b| k[(a, b)] * r[b]);
+        self.p = ikh * self.p * ikh.transpose() + kr * k.transpose();
+        self.wrap_angles();
+        self.check(tick, stage)?;
+        Ok(nis)
+    }
+
     /// Symmetrises `P`, then checks finiteness and positive definiteness.
     fn check(&mut self, tick: u64, stage: Stage) -> Result<(), EstimatorError> {
         self.p = (self.p + self.p.transpose()) * 0.5;
@@ -351,6 +449,34 @@ impl<const N: usize> Filter<N> {
     }
 }
 
+/// `(Φ, Q_d)` of the 20-state model: the error states are decoupled from the others in `A`
+/// and `Q` (their rows and columns hold only the pole `−β` and the PSD `q` on the diagonal),
+/// so `Φ` and `Q_d` are block diagonal — the first 15 states by [`discretise::series`], each
+/// error state exactly: `φ = e^{−βh}`, `q_d = q (1 − e^{−2βh}) / (2β)` (Van Loan on a scalar).
+fn discretise_with_error_states<const N: usize>(
+    a: &SMatrix<f64, N, N>,
+    qc: &SMatrix<f64, N, N>,
+    h: f64,
+    e: &ErrorStateParams,
+) -> (SMatrix<f64, N, N>, SMatrix<f64, N, N>) {
+    const K: usize = DVL_ERR_IDX;
+    let a15: SMatrix<f64, K, K> = a.fixed_view::<K, K>(0, 0).into_owned();
+    let q15: SMatrix<f64, K, K> = qc.fixed_view::<K, K>(0, 0).into_owned();
+    let (phi15, qd15) = discretise::series(&a15, &q15, h);
+    let mut phi = SMatrix::<f64, N, N>::zeros();
+    let mut qd = SMatrix::<f64, N, N>::zeros();
+    phi.fixed_view_mut::<K, K>(0, 0).copy_from(&phi15);
+    qd.fixed_view_mut::<K, K>(0, 0).copy_from(&qd15);
+    for j in 0..N_ERR {
+        let i = K + j;
+        let bh = e.beta[j] * h;
+        phi[(i, i)] = (-bh).exp();
+        // 1 − e^{−2βh} as −expm1(−2βh): βh is ~1e-3 per IMU step.
+        qd[(i, i)] = e.q[j] * (-(-2.0 * bh).exp_m1()) / (2.0 * e.beta[j]);
+    }
+    (phi, qd)
+}
+
 /// Checks that a covariance is symmetric positive definite (exposed for tests and callers
 /// that assemble their own `P`).
 pub fn is_spd<const N: usize>(p: &SMatrix<f64, N, N>) -> bool {
@@ -371,6 +497,7 @@ mod tests {
             q_gyro: 1e-8,
             q_accel: 1e-6,
             bias: None,
+            errors: None,
         }
     }
 
@@ -409,6 +536,84 @@ mod tests {
         let d = discretise::closed_form_nilpotent(&a, &SMatrix::zeros(), h);
         let want2 = d.phi * x0 + discretise::closed_form_input(&d, &(b * uv));
         assert!((f.x - want2).amax() < 1e-12);
+    }
+
+    /// The 20-state discretisation (series on the first 15 states, the error states exact)
+    /// equals the series on the whole block-diagonal matrix. Tolerance: round-off of the
+    /// series (1e-12 relative, as in the discretise tests).
+    #[test]
+    fn error_states_discretise_like_the_full_series() {
+        let mut a = SMatrix::<f64, 20, 20>::zeros();
+        let mut q = SMatrix::<f64, 20, 20>::zeros();
+        for i in 0..15 {
+            for j in 0..15 {
+                a[(i, j)] = (((i * 5 + j * 11) % 13) as f64 - 6.0) * 0.05;
+            }
+            q[(i, i)] = 1e-3 * (1 + i % 4) as f64;
+        }
+        let e = ErrorStateParams {
+            beta: [0.1, 0.1, 0.1, 0.05, 0.2],
+            q: [0.018, 0.018, 0.018, 7.7e-4, 8e-3],
+        };
+        for j in 0..N_ERR {
+            a[(DVL_ERR_IDX + j, DVL_ERR_IDX + j)] = -e.beta[j];
+            q[(DVL_ERR_IDX + j, DVL_ERR_IDX + j)] = e.q[j];
+        }
+        for h in [0.01, 0.04, 0.2] {
+            let (phi, qd) = discretise_with_error_states(&a, &q, h, &e);
+            let (phi_s, qd_s) = discretise::series(&a, &q, h);
+            assert!((phi - phi_s).amax() < 1e-12 * phi_s.amax(), "Φ at h = {h}");
+            assert!((qd - qd_s).amax() < 1e-12 * qd_s.amax(), "Q_d at h = {h}");
+        }
+    }
+
+    /// With error states a measurement sees `x[idx] + x[err]`: the general update with that
+    /// `H` moves the two states in proportion to their variances (equal here, so by half the
+    /// innovation each, less the measurement's share), and without error states
+    /// `update_measurement` is `update` exactly.
+    #[test]
+    fn measurement_with_an_error_state_splits_the_innovation() {
+        let mut m = model(Linearisation::Jacobian);
+        m.bias = Some(BiasParams {
+            beta: 0.0,
+            q_bg: 0.0,
+            q_ba: 0.0,
+        });
+        m.errors = Some(ErrorStateParams {
+            beta: [0.1; N_ERR],
+            q: [0.0; N_ERR],
+        });
+        let mut f = Filter::<20>::new(SVector::zeros(), SMatrix::identity(), 0.0, m).unwrap();
+        let (nu, r) = (0.6, 1.0);
+        let nis = f
+            .update_measurement(
+                0,
+                Stage::DepthUpdate,
+                [P_IDX + 2],
+                [DEPTH_ERR_IDX],
+                SVector::<f64, 1>::new(nu),
+                SVector::<f64, 1>::new(r),
+            )
+            .unwrap();
+        // S = 1 + 1 + r = 3, K = [1/3, 1/3] on (D, ε_D).
+        assert!((f.x[P_IDX + 2] - nu / 3.0).abs() < 1e-15);
+        assert!((f.x[DEPTH_ERR_IDX] - nu / 3.0).abs() < 1e-15);
+        assert!((nis - nu * nu / 3.0).abs() < 1e-15);
+        // The two now anticorrelated: P_{D,ε} = −1/3.
+        assert!((f.p[(P_IDX + 2, DEPTH_ERR_IDX)] + 1.0 / 3.0).abs() < 1e-15);
+        let mut a = Filter::<9>::new(
+            SVector::zeros(),
+            SMatrix::identity(),
+            0.0,
+            model(Linearisation::Frozen),
+        )
+        .unwrap();
+        let mut b = a.clone();
+        let (y, rr) = (SVector::<f64, 1>::new(0.3), SVector::<f64, 1>::new(0.05));
+        a.update(0, Stage::DepthUpdate, [2], y, rr).unwrap();
+        b.update_measurement(0, Stage::DepthUpdate, [2], [0], y, rr)
+            .unwrap();
+        assert_eq!(a, b);
     }
 
     /// Joseph-form update of a scalar measurement: with the optimal gain it equals the short

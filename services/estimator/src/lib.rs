@@ -5,7 +5,8 @@
 //!
 //! * **State** `x = [p, Θ, v]`: NED position `p = [N, E, D]` \[m\], Euler angles
 //!   `Θ = [φ, θ, ψ]` \[rad\] (ZYX), body velocity `v = [u, v, w]` [m/s] (eq. 3.7). Aided mode
-//!   appends the gyro and accelerometer biases `b_g` [rad/s], `b_a` [m/s²] ([`aided`]).
+//!   appends the gyro and accelerometer biases `b_g` [rad/s], `b_a` [m/s²] ([`aided`]), and
+//!   optionally the coloured DVL, compass and pressure-gauge errors (20 states).
 //! * **Inputs** (per tick, [`EstimatorInputs`]): the IMU samples of the tick (gyro `ω`
 //!   [rad/s] and accelerometer `a` [m/s²], body frame, 100 Hz, batched 4 per 0.04 s tick) are
 //!   the *inputs* of the model (`ṗ = R(Θ) v`, `Θ̇ = T(Θ) ω`, `v̇ = a`); depth \[m\], magnetic
@@ -40,6 +41,11 @@
 //!   them. Aided mode with the frozen linearisation and the specific-force accelerometer is
 //!   rejected by validation (it diverges).
 //! * **Output rates** `p, q, r` are the latest gyro sample, minus `b̂_g` in aided mode.
+//! * **Coloured measurement errors** (aided mode, optional): the thesis' `R` treats every
+//!   measurement error as white, while its sensors carry Gauss–Markov errors (Table 3.2) far
+//!   larger than `R` (DVL 0.3 m/s against 0.003 m/s). [`AidedConfig::measurement_errors`]
+//!   makes them filter states, so that USBL fixes correct the DVL error and the covariance
+//!   stays honest ([`aided`]).
 //!
 //! **Architecture invariant:** this crate knows nothing about the bus; the optional `shell`
 //! feature is the only part that does. It depends on no other service crate: its input types
@@ -52,11 +58,14 @@ pub mod ekf;
 pub mod error;
 pub mod kinematics;
 
-pub use aided::{AidedConfig, BiasModel};
+pub use aided::{AidedConfig, BiasModel, ColouredError, MeasurementErrorStates};
 pub use config::{AccelModel, EstimatorConfig, ImuNoise, Linearisation, MeasurementNoise, Mode};
 pub use error::{ConfigError, EstimatorError, Stage};
 
-use ekf::{BiasParams, Filter, ImuInput, Model, BA_IDX, BG_IDX, P_IDX, THETA_IDX, V_IDX};
+use ekf::{
+    BiasParams, ErrorStateParams, Filter, ImuInput, Model, BA_IDX, BG_IDX, DEPTH_ERR_IDX,
+    DVL_ERR_IDX, HEADING_ERR_IDX, P_IDX, THETA_IDX, V_IDX,
+};
 use kinematics::wrap_angle;
 use nalgebra::{DMatrix, SMatrix, SVector, Vector1, Vector3};
 use serde::{Deserialize, Serialize};
@@ -153,7 +162,7 @@ pub struct Estimate {
     /// `ν̂ = [u, v, w, p, q, r]` [m/s, rad/s]; `p, q, r` are the latest gyro sample minus the
     /// estimated gyro bias (0 before the first IMU sample).
     pub nu: [f64; 6],
-    /// Diagonal of `P̂` in state order (9 or 15 values), units squared.
+    /// Diagonal of `P̂` in state order (9, 15 or 20 values), units squared.
     pub cov_diag: Vec<f64>,
     /// The updates of this step, in the order applied.
     pub updates: Vec<UpdateReport>,
@@ -168,11 +177,13 @@ pub struct Estimate {
 
 #[derive(Debug, Clone, PartialEq)]
 // One long-lived value per estimator, never moved in the hot path: the size difference
-// (2.1 kB against 0.9 kB) costs nothing, while a Box would add an indirection per step.
+// (3.7 kB against 0.9 kB) costs nothing, while a Box would add an indirection per step.
 #[allow(clippy::large_enum_variant)]
 enum Core {
     Thesis(Filter<9>),
     Aided(Filter<15>),
+    /// Aided with the coloured measurement errors as states ([`aided`]).
+    AidedErrors(Filter<20>),
 }
 
 macro_rules! with_filter {
@@ -180,6 +191,7 @@ macro_rules! with_filter {
         match &mut $self.core {
             Core::Thesis($f) => $body,
             Core::Aided($f) => $body,
+            Core::AidedErrors($f) => $body,
         }
     };
 }
@@ -189,6 +201,7 @@ macro_rules! with_filter_ref {
         match &$self.core {
             Core::Thesis($f) => $body,
             Core::Aided($f) => $body,
+            Core::AidedErrors($f) => $body,
         }
     };
 }
@@ -247,7 +260,7 @@ impl Estimator {
                 *x += e;
             }
         }
-        let model = |bias| Model {
+        let model = |bias, errors| Model {
             accel: config.accel_model,
             linearisation: config.linearisation,
             g: config.gravity_mps2,
@@ -255,30 +268,59 @@ impl Estimator {
             q_gyro: config.imu_noise.gyro_density_radps_per_sqrt_hz.powi(2),
             q_accel: config.imu_noise.accel_density_mps2_per_sqrt_hz.powi(2),
             bias,
+            errors,
         };
         let core = match (config.mode, &config.aided) {
             (Mode::Aided, Some(a)) => {
-                let mut x = SVector::<f64, 15>::zeros();
-                let mut p0 = SMatrix::<f64, 15, 15>::zeros();
-                for i in 0..9 {
-                    x[i] = x9[i];
-                    p0[(i, i)] = config.p0_diag[i];
-                }
-                for i in 0..3 {
-                    p0[(BG_IDX + i, BG_IDX + i)] = a.gyro_bias_p0_sigma_radps.powi(2);
-                    p0[(BA_IDX + i, BA_IDX + i)] = a.accel_bias_p0_sigma_mps2.powi(2);
-                }
                 let bias = BiasParams {
                     beta: a.bias_model.beta_per_s(),
                     q_bg: a.gyro_bias_density_radps_per_sqrt_s.powi(2),
                     q_ba: a.accel_bias_density_mps2_per_sqrt_s.powi(2),
                 };
-                Core::Aided(Filter::new(x, p0, initial.t_s, model(Some(bias)))?)
+                // x₀ = [x9, 0 …] and P₀ = diag(p0_diag, σ_bg², σ_ba², σ_ε²) in N states.
+                fn start<const N: usize>(
+                    x9: &[f64; 9],
+                    config: &EstimatorConfig,
+                    a: &AidedConfig,
+                ) -> (SVector<f64, N>, SMatrix<f64, N, N>) {
+                    let mut x = SVector::<f64, N>::zeros();
+                    let mut p0 = SMatrix::<f64, N, N>::zeros();
+                    for i in 0..9 {
+                        x[i] = x9[i];
+                        p0[(i, i)] = config.p0_diag[i];
+                    }
+                    for i in 0..3 {
+                        p0[(BG_IDX + i, BG_IDX + i)] = a.gyro_bias_p0_sigma_radps.powi(2);
+                        p0[(BA_IDX + i, BA_IDX + i)] = a.accel_bias_p0_sigma_mps2.powi(2);
+                    }
+                    if let (Some(m), true) = (&a.measurement_errors, N > DVL_ERR_IDX) {
+                        for (j, e) in m.states().iter().enumerate() {
+                            p0[(DVL_ERR_IDX + j, DVL_ERR_IDX + j)] = e.stationary_std.powi(2);
+                        }
+                    }
+                    (x, p0)
+                }
+                match &a.measurement_errors {
+                    None => {
+                        let (x, p0) = start::<15>(&x9, config, a);
+                        Core::Aided(Filter::new(x, p0, initial.t_s, model(Some(bias), None))?)
+                    }
+                    Some(m) => {
+                        let states = m.states();
+                        let errors = ErrorStateParams {
+                            beta: states.map(|e| e.beta_per_s()),
+                            q: states.map(|e| e.psd()),
+                        };
+                        let (x, p0) = start::<20>(&x9, config, a);
+                        let model = model(Some(bias), Some(errors));
+                        Core::AidedErrors(Filter::new(x, p0, initial.t_s, model)?)
+                    }
+                }
             }
             _ => {
                 let x = SVector::<f64, 9>::from_column_slice(&x9);
                 let p0 = SMatrix::<f64, 9, 9>::from_diagonal(&SVector::from(config.p0_diag));
-                Core::Thesis(Filter::new(x, p0, initial.t_s, model(None))?)
+                Core::Thesis(Filter::new(x, p0, initial.t_s, model(None, None))?)
             }
         };
         let m = &config.measurement_noise;
@@ -433,8 +475,9 @@ impl Estimator {
         self.propagate_to(tick, m.t_s, "depth", next)?;
         let r = self.r_depth;
         with_filter!(self, f => {
-            let nu = m.value - f.x[P_IDX + 2];
-            let nis = f.update(tick, Stage::DepthUpdate, [P_IDX + 2], Vector1::new(nu), Vector1::new(r))?;
+            let nu = m.value - f.x[P_IDX + 2] - f.measurement_error(DEPTH_ERR_IDX);
+            let (idx, err) = ([P_IDX + 2], [DEPTH_ERR_IDX]);
+            let nis = f.update_measurement(tick, Stage::DepthUpdate, idx, err, Vector1::new(nu), Vector1::new(r))?;
             Ok(report(MeasurementKind::Depth, m.t_s, &[nu], nis))
         })
     }
@@ -454,8 +497,9 @@ impl Estimator {
             m.value
         };
         with_filter!(self, f => {
-            let nu = wrap_angle(y - f.x[THETA_IDX + 2]);
-            let nis = f.update(tick, Stage::HeadingUpdate, [THETA_IDX + 2], Vector1::new(nu), Vector1::new(r))?;
+            let nu = wrap_angle(y - f.x[THETA_IDX + 2] - f.measurement_error(HEADING_ERR_IDX));
+            let (idx, err) = ([THETA_IDX + 2], [HEADING_ERR_IDX]);
+            let nis = f.update_measurement(tick, Stage::HeadingUpdate, idx, err, Vector1::new(nu), Vector1::new(r))?;
             Ok(report(MeasurementKind::Heading, m.t_s, &[nu], nis))
         })
     }
@@ -469,8 +513,12 @@ impl Estimator {
         self.propagate_to(tick, m.t_s, "DVL", next)?;
         let r = Vector3::repeat(self.r_dvl);
         with_filter!(self, f => {
-            let nu = Vector3::from(m.value) - Vector3::new(f.x[V_IDX], f.x[V_IDX + 1], f.x[V_IDX + 2]);
-            let nis = f.update(tick, Stage::DvlUpdate, [V_IDX, V_IDX + 1, V_IDX + 2], nu, r)?;
+            let e = |i: usize| f.measurement_error(DVL_ERR_IDX + i);
+            let nu = Vector3::from(m.value)
+                - Vector3::new(f.x[V_IDX] + e(0), f.x[V_IDX + 1] + e(1), f.x[V_IDX + 2] + e(2));
+            let idx = [V_IDX, V_IDX + 1, V_IDX + 2];
+            let err = [DVL_ERR_IDX, DVL_ERR_IDX + 1, DVL_ERR_IDX + 2];
+            let nis = f.update_measurement(tick, Stage::DvlUpdate, idx, err, nu, r)?;
             Ok(report(MeasurementKind::Dvl, m.t_s, nu.as_slice(), nis))
         })
     }
@@ -481,9 +529,9 @@ impl Estimator {
         m: &PositionFix,
         next: Option<&ImuSample>,
     ) -> Result<Option<UpdateReport>, EstimatorError> {
-        let Core::Aided(_) = self.core else {
+        if let Core::Thesis(_) = self.core {
             return Ok(None);
-        };
+        }
         self.propagate_to(tick, m.t_s, "position fix", next)?;
         let r = Vector3::from(m.sigma_m.map(|s| s * s));
         with_filter!(self, f => {
@@ -538,12 +586,12 @@ impl Estimator {
         with_filter_ref!(self, f => f.t_s)
     }
 
-    /// The state vector (9 or 15 values, state order).
+    /// The state vector (9, 15 or 20 values, state order).
     pub fn state(&self) -> Vec<f64> {
         with_filter_ref!(self, f => f.x.as_slice().to_vec())
     }
 
-    /// The full covariance `P̂` (9×9 or 15×15).
+    /// The full covariance `P̂` (9×9, 15×15 or 20×20).
     pub fn covariance(&self) -> DMatrix<f64> {
         with_filter_ref!(self, f => DMatrix::from_column_slice(f.p.nrows(), f.p.ncols(), f.p.as_slice()))
     }
@@ -558,7 +606,7 @@ impl Estimator {
             let rates = f.last_imu.map_or(Vector3::zeros(), |(_, u)| u.gyro - f.gyro_bias());
             let x = &f.x;
             let bias = |i: usize| [x[i], x[i + 1], x[i + 2]];
-            let aided = matches!(self.core, Core::Aided(_));
+            let aided = !matches!(self.core, Core::Thesis(_));
             Estimate {
                 tick,
                 t_s: f.t_s,

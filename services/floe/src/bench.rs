@@ -44,12 +44,18 @@ fn echo(session: &str, connect: &str) -> anyhow::Result<i32> {
         })
         .wait()
         .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let _tok = z.liveliness().declare_token(format!("floe/{session}/echo/alive")).wait();
+    let _tok = z
+        .liveliness()
+        .declare_token(format!("floe/{session}/echo/alive"))
+        .wait();
     while let Ok(b) = rx.recv_timeout(Duration::from_secs(20)) {
         if b.is_empty() {
             break;
         }
-        publisher.put(b).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
+        publisher
+            .put(b)
+            .wait()
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
     }
     Ok(0)
 }
@@ -86,14 +92,25 @@ fn ping_pong(pings: u64, payload: usize) -> anyhow::Result<(f64, f64)> {
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut child = spawn_floe(
         "echo",
-        &["bench".into(), "bus".into(), "--echo".into(), session.clone(), "--json".into(), ep.clone()],
+        &[
+            "bench".into(),
+            "bus".into(),
+            "--echo".into(),
+            session.clone(),
+            "--json".into(),
+            ep.clone(),
+        ],
     )?;
-    trx.recv_timeout(Duration::from_secs(15)).context("echo process did not join")?;
+    trx.recv_timeout(Duration::from_secs(15))
+        .context("echo process did not join")?;
     let body = vec![0xa5u8; payload.max(1)];
     // Warm up until the echo answers (its subscriber may need a moment after its token).
     let warm_deadline = Instant::now() + Duration::from_secs(10);
     loop {
-        publisher.put(body.clone()).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
+        publisher
+            .put(body.clone())
+            .wait()
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
         if rx.recv_timeout(Duration::from_millis(100)).is_ok() {
             break;
         }
@@ -103,11 +120,18 @@ fn ping_pong(pings: u64, payload: usize) -> anyhow::Result<(f64, f64)> {
     let mut rtts = Vec::with_capacity(pings as usize);
     for _ in 0..pings {
         let t = Instant::now();
-        publisher.put(body.clone()).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
-        rx.recv_timeout(Duration::from_secs(5)).context("pong lost")?;
+        publisher
+            .put(body.clone())
+            .wait()
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        rx.recv_timeout(Duration::from_secs(5))
+            .context("pong lost")?;
         rtts.push(t.elapsed().as_secs_f64());
     }
-    publisher.put(Vec::<u8>::new()).wait().map_err(|e| anyhow::anyhow!("{e}"))?;
+    publisher
+        .put(Vec::<u8>::new())
+        .wait()
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     let _ = child.child.wait();
     rtts.sort_by(|a, b| a.total_cmp(b));
     let med = rtts[rtts.len() / 2] / 2.0;
@@ -117,14 +141,26 @@ fn ping_pong(pings: u64, payload: usize) -> anyhow::Result<(f64, f64)> {
 
 pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
     if let Some(session) = &a.echo {
-        let connect = a.json.as_ref().map(|p| p.display().to_string()).context("echo needs an endpoint")?;
+        let connect = a
+            .json
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .context("echo needs an endpoint")?;
         return echo(session, &connect);
     }
-    anyhow::ensure!(a.what == "bus", "floe bench {}: only `bus` is available", a.what);
+    anyhow::ensure!(
+        a.what == "bus",
+        "floe bench {}: only `bus` is available",
+        a.what
+    );
     // Size the chain's samples like the payload under test.
     let pad = a.payload.saturating_sub(64);
     let envelope_bytes = {
-        let v = floe_schemas::ChainValue { state: 0, inputs: vec![0; 1 + pad / 8], x: 0.0 };
+        let v = floe_schemas::ChainValue {
+            state: 0,
+            inputs: vec![0; 1 + pad / 8],
+            x: 0.0,
+        };
         let payload = floe_schemas::encode(&v)?;
         payload.len() + 64
     };
@@ -153,9 +189,22 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
     let hops = chain_roster(false).critical_hops();
     let tick_s = summary.ticks_wall_s / a.ticks as f64;
     let ratio = tick_s / (hops as f64 * hop_med);
-    println!("floe bench bus  (payload ≈ {envelope_bytes} B per sample, {} cores)", num_cpus());
-    println!("  raw zenoh one-way hop      median {:8.1} µs   p99 {:8.1} µs   ({} round trips)", hop_med * 1e6, hop_p99 * 1e6, a.pings);
-    println!("  chain tick (5 processes)   mean   {:8.1} µs   {:8.0} ticks/s   ({} ticks)", tick_s * 1e6, 1.0 / tick_s, a.ticks);
+    println!(
+        "floe bench bus  (payload ≈ {envelope_bytes} B per sample, {} cores)",
+        num_cpus()
+    );
+    println!(
+        "  raw zenoh one-way hop      median {:8.1} µs   p99 {:8.1} µs   ({} round trips)",
+        hop_med * 1e6,
+        hop_p99 * 1e6,
+        a.pings
+    );
+    println!(
+        "  chain tick (5 processes)   mean   {:8.1} µs   {:8.0} ticks/s   ({} ticks)",
+        tick_s * 1e6,
+        1.0 / tick_s,
+        a.ticks
+    );
     println!("  hops per tick              {hops}");
     println!("  tick ÷ (hops × hop)        {ratio:8.2}   (target ≤ 1.5)");
     if let Some(path) = &a.json {
@@ -174,5 +223,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
 }
 
 fn num_cpus() -> usize {
-    std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
 }

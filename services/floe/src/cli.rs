@@ -1,6 +1,6 @@
 //! Command-line definitions and dispatch.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use clap::{Args, Parser, Subcommand};
@@ -8,7 +8,11 @@ use clap::{Args, Parser, Subcommand};
 use crate::launch::Fault;
 
 #[derive(Parser)]
-#[command(name = "floe", version, about = "A distributed co-simulation of a REMUS 100 AUV under sea ice")]
+#[command(
+    name = "floe",
+    version,
+    about = "A distributed co-simulation of a REMUS 100 AUV under sea ice"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Cmd,
@@ -20,6 +24,9 @@ pub enum Cmd {
     Run(crate::run::RunArgs),
     /// One service process of a distributed run (started by `floe run`).
     Service(crate::run::ServiceArgs),
+    /// A Zenoh router (router mode from a JSON5 config) for services on several hosts or in
+    /// containers; with `--session` it exits with that run's status when the clock is gone.
+    Router(crate::router::RouterArgs),
     /// Scenario files: `floe scenario write` regenerates scenarios/thesis/ from the presets;
     /// `floe scenario check FILE…` validates files.
     Scenario {
@@ -27,6 +34,13 @@ pub enum Cmd {
         action: String,
         /// Files to check, or the directory to write (default scenarios/thesis).
         paths: Vec<PathBuf>,
+        /// With `write`: the directory for the open-loop manoeuvre presets.
+        #[arg(long, default_value = "scenarios/manoeuvres")]
+        manoeuvres: PathBuf,
+        /// With `write`: the directory for the abort presets (one scenario per abort cause);
+        /// default `aborts/` beside the thesis directory (scenarios/aborts).
+        #[arg(long)]
+        aborts: Option<PathBuf>,
     },
     /// Benchmarks (`floe bench bus`).
     Bench(BenchArgs),
@@ -161,20 +175,33 @@ pub fn new_session_id() -> String {
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_nanos() as u64)
         .unwrap_or(0);
-    format!("{:016x}", floe_bus::testkit::splitmix64(t ^ (u64::from(std::process::id()) << 32)))
+    format!(
+        "{:016x}",
+        floe_bus::testkit::splitmix64(t ^ (u64::from(std::process::id()) << 32))
+    )
 }
 
 pub fn main() -> i32 {
     let cli = Cli::parse();
     let result = match cli.command {
         Cmd::Testkit(TestkitCmd::Chain(a)) => crate::testkit_cmd::chain(a),
-        Cmd::Testkit(TestkitCmd::Participant { name, seed, decimate, pad, bus }) => {
-            crate::testkit_cmd::participant(&name, seed, decimate, pad, &bus)
-        }
+        Cmd::Testkit(TestkitCmd::Participant {
+            name,
+            seed,
+            decimate,
+            pad,
+            bus,
+        }) => crate::testkit_cmd::participant(&name, seed, decimate, pad, &bus),
         Cmd::Bench(a) => crate::bench::bench(a),
         Cmd::Run(a) => crate::run::run(a),
         Cmd::Service(a) => crate::run::service(a),
-        Cmd::Scenario { action, paths } => scenario_cmd(&action, &paths),
+        Cmd::Router(a) => crate::router::router(a),
+        Cmd::Scenario {
+            action,
+            paths,
+            manoeuvres,
+            aborts,
+        } => scenario_cmd(&action, &paths, &manoeuvres, aborts.as_deref()),
         Cmd::Schemas { out } => write_schemas(&out),
     };
     match result {
@@ -198,15 +225,28 @@ fn write_schemas(out: &std::path::Path) -> anyhow::Result<i32> {
             serde_json::to_string_pretty(&value)? + "\n",
         )?;
     }
-    println!("wrote {}/schema.json and {}/golden/", out.display(), out.display());
+    println!(
+        "wrote {}/schema.json and {}/golden/",
+        out.display(),
+        out.display()
+    );
     Ok(0)
 }
 
-fn scenario_cmd(action: &str, paths: &[PathBuf]) -> anyhow::Result<i32> {
-    use crate::scenario::{presets, Scenario};
+fn scenario_cmd(
+    action: &str,
+    paths: &[PathBuf],
+    manoeuvres: &Path,
+    aborts: Option<&Path>,
+) -> anyhow::Result<i32> {
+    use crate::presets;
+    use crate::scenario::Scenario;
     match action {
         "write" => {
-            let dir = paths.first().cloned().unwrap_or_else(|| PathBuf::from("scenarios/thesis"));
+            let dir = paths
+                .first()
+                .cloned()
+                .unwrap_or_else(|| PathBuf::from("scenarios/thesis"));
             std::fs::create_dir_all(&dir)?;
             for (stem, _, source) in presets::ALL {
                 let s = presets::preset(stem).expect("preset exists");
@@ -214,6 +254,29 @@ fn scenario_cmd(action: &str, paths: &[PathBuf]) -> anyhow::Result<i32> {
                     "# floe scenario `{stem}` — {source}.\n# Written by `floe scenario write` from the cores' thesis constructors; every value is explicit.\n\n"
                 );
                 let path = dir.join(format!("{stem}.toml"));
+                std::fs::write(&path, header + &s.to_toml())?;
+                println!("wrote {}", path.display());
+            }
+            std::fs::create_dir_all(manoeuvres)?;
+            for (stem, _, source) in presets::MANOEUVRES {
+                let s = presets::manoeuvre_preset(stem).expect("preset exists");
+                let header = format!(
+                    "# floe scenario `{stem}` — {source}.\n# Written by `floe scenario write` from the manoeuvre presets on the cores' thesis constructors; every value is explicit.\n\n"
+                );
+                let path = manoeuvres.join(format!("{stem}.toml"));
+                std::fs::write(&path, header + &s.to_toml())?;
+                println!("wrote {}", path.display());
+            }
+            let aborts = aborts
+                .map(Path::to_path_buf)
+                .unwrap_or_else(|| dir.parent().unwrap_or(Path::new("")).join("aborts"));
+            std::fs::create_dir_all(&aborts)?;
+            for (stem, _, source) in presets::ABORTS {
+                let s = presets::abort_preset(stem).expect("preset exists");
+                let header = format!(
+                    "# floe scenario `{stem}` — {source}.\n# Written by `floe scenario write` from the abort presets on the cores' thesis constructors; every value is explicit.\n\n"
+                );
+                let path = aborts.join(format!("{stem}.toml"));
                 std::fs::write(&path, header + &s.to_toml())?;
                 println!("wrote {}", path.display());
             }

@@ -41,6 +41,12 @@ pub struct RunArgs {
     /// SIGSTOP a service when the clock reaches a tick: NAME@TICK.
     #[arg(long)]
     pub stop: Vec<Fault>,
+    /// Start no service: every participant is external (as `[participants.X] external =
+    /// true` for all five) and joins the clock over the bus — e.g. one container per service
+    /// against a router (compose/). Needs `--session` and a way onto that bus
+    /// (`--zenoh-config`, `--connect` or `--listen`).
+    #[arg(long, conflicts_with = "in_process")]
+    pub external_all: bool,
     #[command(flatten)]
     pub bus: BusArgs,
 }
@@ -54,6 +60,12 @@ pub struct ServiceArgs {
     pub scenario: PathBuf,
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Exit with the run's status as `floe run` does: 1 also when the bus run finished but the
+    /// mission ended in phase Abort (followed on the bus; used by compose/, where every
+    /// container exits with the run's status). Without it a service exits 0 once its part of
+    /// the run finished.
+    #[arg(long)]
+    pub exit_with_mission: bool,
     #[command(flatten)]
     pub bus: BusArgs,
 }
@@ -77,8 +89,30 @@ pub fn service(a: ServiceArgs) -> Result<i32> {
     let session = a.bus.session.clone().context("--session is required")?;
     let mut part = services::build(&s, &base, &a.name)?;
     let roster = services::roster(vec![]);
-    match floe_bus::run_participant(&a.bus.options(&session), &roster, &a.name, part.as_mut(), s.dt_ns()) {
-        Ok(_) => Ok(0),
+    let watch = if a.exit_with_mission {
+        Some(crate::router::MissionWatch::start(
+            &a.bus.options(&session),
+        )?)
+    } else {
+        None
+    };
+    match floe_bus::run_participant(
+        &a.bus.options(&session),
+        &roster,
+        &a.name,
+        part.as_mut(),
+        s.dt_ns(),
+    ) {
+        Ok(_) => match watch.as_ref().and_then(|w| w.final_phase()) {
+            Some((tick, floe_schemas::MissionPhase::Abort)) => {
+                eprintln!(
+                    "floe: {}: the run finished with the mission aborted (phase Abort at tick {tick})",
+                    a.name
+                );
+                Ok(1)
+            }
+            _ => Ok(0),
+        },
         Err(e) => {
             eprintln!("floe: {}: {e}", a.name);
             Ok(1)
@@ -143,7 +177,9 @@ impl RunWriter {
     pub fn create(dir: &Path, s: &Scenario, progress: bool) -> Result<RunWriter> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let open = |n: &str| -> Result<BufWriter<File>> {
-            Ok(BufWriter::new(File::create(dir.join(n)).with_context(|| format!("creating {n}"))?))
+            Ok(BufWriter::new(
+                File::create(dir.join(n)).with_context(|| format!("creating {n}"))?,
+            ))
         };
         let mut timeseries = open("timeseries.csv")?;
         writeln!(timeseries, "{TS_HEADER}")?;
@@ -154,9 +190,15 @@ impl RunWriter {
             events: open("events.jsonl")?,
             buslog,
             shadow: services::supervisor(s)?,
-            metrics: Metrics { min_altitude_m: f64::INFINITY, ..Default::default() },
+            metrics: Metrics {
+                min_altitude_m: f64::INFINITY,
+                ..Default::default()
+            },
             l_min: s.supervisor.radiance.l_min_w_m2_sr_nm,
-            progress: progress.then(|| Progress { started: Instant::now(), last_print: Instant::now() }),
+            progress: progress.then(|| Progress {
+                started: Instant::now(),
+                last_print: Instant::now(),
+            }),
             last_tick: s.last_tick(),
             dt_s: s.scenario.dt_s,
         })
@@ -178,7 +220,15 @@ impl RunWriter {
         let _ = self.buslog.flush();
     }
 
-    fn row(&mut self, tick: u64, t: &PlantTruth, fr: &SensorFrame, e: &StateEstimate, c: &ControlOutput, m: &MissionStatus) {
+    fn row(
+        &mut self,
+        tick: u64,
+        t: &PlantTruth,
+        fr: &SensorFrame,
+        e: &StateEstimate,
+        c: &ControlOutput,
+        m: &MissionStatus,
+    ) {
         let uhi = fr.uhi.as_ref();
         let mpc = c.mpc.as_ref();
         let mut cols: Vec<String> = vec![tick.to_string(), f(t.t_s)];
@@ -190,7 +240,15 @@ impl RunWriter {
         cols.push(uhi.map(|u| f(u.radiance)).unwrap_or_default());
         cols.push(uhi.map(|u| f(u.sun_term)).unwrap_or_default());
         cols.push(uhi.map(|u| f(u.lamp_term)).unwrap_or_default());
-        cols.extend([c.desired_altitude_m, c.desired_depth_m, c.desired_heading_rad, c.desired_pitch_rad].map(f));
+        cols.extend(
+            [
+                c.desired_altitude_m,
+                c.desired_depth_m,
+                c.desired_heading_rad,
+                c.desired_pitch_rad,
+            ]
+            .map(f),
+        );
         cols.extend(t.actuators.iter().chain(c.command.iter()).map(|x| f(*x)));
         cols.push(c.mode.name().to_string());
         cols.push(c.active_waypoint.to_string());
@@ -213,7 +271,12 @@ impl RunWriter {
                 let _ = self.buslog.write_all(part);
             }
         }
-        let get = |k: &str| samples.get(k).map(|s| s.payload.as_slice()).context(format!("tick {tick}: no {k}"));
+        let get = |k: &str| {
+            samples
+                .get(k)
+                .map(|s| s.payload.as_slice())
+                .context(format!("tick {tick}: no {k}"))
+        };
         let t: PlantTruth = decode(get("plant/truth")?, "PlantTruth")?;
         let fr: SensorFrame = decode(get("sensors/measurements")?, "SensorFrame")?;
         let e: StateEstimate = decode(get("estimator/estimate")?, "StateEstimate")?;
@@ -296,7 +359,14 @@ impl TickSink for RunWriter {
                 let rtf = sim / p.started.elapsed().as_secs_f64().max(1e-9);
                 let frac = tick as f64 / self.last_tick.max(1) as f64;
                 let n = (frac * 30.0) as usize;
-                eprint!("\r[{}{}] {:7.1} s / {:.0} s  {:7.0}× real time ", "#".repeat(n), ".".repeat(30 - n.min(30)), sim, self.last_tick as f64 * self.dt_s, rtf);
+                eprint!(
+                    "\r[{}{}] {:7.1} s / {:.0} s  {:7.0}× real time ",
+                    "#".repeat(n),
+                    ".".repeat(30 - n.min(30)),
+                    sim,
+                    self.last_tick as f64 * self.dt_s,
+                    rtf
+                );
                 if tick == self.last_tick {
                     eprintln!();
                 }
@@ -309,16 +379,28 @@ impl TickSink for RunWriter {
 pub fn run(a: RunArgs) -> Result<i32> {
     let s = load(&a.scenario, a.seed)?;
     let base = a.scenario.parent().unwrap_or(Path::new(".")).to_path_buf();
+    if a.external_all && a.bus.session.is_none() {
+        anyhow::bail!(
+            "floe run --external-all: --session is required (the external services must join that session)"
+        );
+    }
     let session = a.bus.session.clone().unwrap_or_else(new_session_id);
     let dir = a.out.clone().unwrap_or_else(|| {
-        PathBuf::from("runs").join(format!("{}-{}-{}", s.scenario.name, s.scenario.seed, &session[..8.min(session.len())]))
+        PathBuf::from("runs").join(format!(
+            "{}-{}-{}",
+            s.scenario.name,
+            s.scenario.seed,
+            &session[..8.min(session.len())]
+        ))
     });
     let mut writer = RunWriter::create(&dir, &s, !a.quiet)?;
     let roster = services::roster(vec![]);
     let t0 = Instant::now();
     let result = if a.in_process {
-        let mut parts: Vec<Box<dyn Participant>> =
-            SERVICES.iter().map(|n| services::build(&s, &base, n)).collect::<Result<_>>()?;
+        let mut parts: Vec<Box<dyn Participant>> = SERVICES
+            .iter()
+            .map(|n| services::build(&s, &base, n))
+            .collect::<Result<_>>()?;
         floe_bus::run_in_process(&roster, &mut parts, s.last_tick(), s.dt_ns(), &mut writer)
     } else {
         let mut bus = a.bus.clone();
@@ -328,7 +410,7 @@ pub fn run(a: RunArgs) -> Result<i32> {
         let mut procs = Vec::new();
         for name in SERVICES {
             let o = s.participants.get(name).cloned().unwrap_or_default();
-            if o.external {
+            if o.external || a.external_all {
                 continue;
             }
             let mut args = vec!["--session".to_string(), session.clone()];
@@ -345,6 +427,9 @@ pub fn run(a: RunArgs) -> Result<i32> {
                 Some(cmd) => {
                     let mut extra = vec!["--name".to_string(), name.to_string()];
                     extra.extend(["--scenario".into(), a.scenario.display().to_string()]);
+                    if let Some(seed) = a.seed {
+                        extra.extend(["--seed".into(), seed.to_string()]);
+                    }
                     extra.extend(args);
                     spawn_command(name, cmd, &extra)
                 }
@@ -361,12 +446,30 @@ pub fn run(a: RunArgs) -> Result<i32> {
             .with_context(|| format!("starting {name}"))?;
             procs.push(proc);
         }
-        let faults: Vec<Fault> =
-            a.kill.iter().cloned().chain(a.stop.iter().cloned().map(|f| Fault { kill: false, ..f })).collect();
+        let faults: Vec<Fault> = a
+            .kill
+            .iter()
+            .cloned()
+            .chain(a.stop.iter().cloned().map(|f| Fault { kill: false, ..f }))
+            .collect();
         let mut children = Children::new(procs, faults);
-        let cfg = ClockConfig { last_tick: s.last_tick(), dt_ns: s.dt_ns(), window: 8 };
-        let r = floe_bus::run_clock(&bus.options(&session), &roster, &cfg, &mut writer, &mut children);
-        children.reap(std::time::Duration::from_secs(if r.is_ok() { 5 } else { 1 }));
+        let cfg = ClockConfig {
+            last_tick: s.last_tick(),
+            dt_ns: s.dt_ns(),
+            window: 8,
+        };
+        let r = floe_bus::run_clock(
+            &bus.options(&session),
+            &roster,
+            &cfg,
+            &mut writer,
+            &mut children,
+        );
+        children.reap(std::time::Duration::from_secs(if r.is_ok() {
+            5
+        } else {
+            1
+        }));
         r
     };
     writer.flush();
@@ -375,17 +478,53 @@ pub fn run(a: RunArgs) -> Result<i32> {
         Ok(s) => (s, None),
         Err((e, s)) => (s, Some(e)),
     };
+    // Loss of contact (a participant exited, was killed or stopped answering) is the abort cause
+    // the bus layer finds: the lockstep clock cannot advance without that participant, so the
+    // run ends at the tick of detection with the abort recorded (README "Aborts"). Any other
+    // error (a core error, a bad sample) is a failure, not an abort.
+    let lost = error.as_ref().and_then(|e| match e {
+        floe_bus::BusError::LostLiveliness { participant, tick }
+        | floe_bus::BusError::Exited {
+            participant, tick, ..
+        }
+        | floe_bus::BusError::TickTimeout {
+            participant, tick, ..
+        } => Some((participant.clone(), *tick)),
+        _ => None,
+    });
+    if let (Some((p, tick)), Some(e)) = (&lost, &error) {
+        let ev = floe_schemas::EventRecord {
+            t_s: *tick as f64 * s.scenario.dt_s,
+            kind: "abort".into(),
+            severity: floe_schemas::Severity::Error,
+            message: format!(
+                "abort: loss of contact with {p} at tick {tick}: {e}; the co-simulation stops here"
+            ),
+            position_ned_m: None,
+            values: vec![],
+        };
+        writer.event(*tick, "clock", &ev);
+        writer.flush();
+    }
+    let abort_detail = writer.mission_metrics()["abort"]["detail"]
+        .as_str()
+        .map(str::to_string);
     let m = &writer.metrics;
-    let outcome = match (&error, m.phase.as_str()) {
-        (Some(e), _) => match e.participant() {
-            Some(p) => format!("aborted: loss of contact with {p}: {e}"),
-            None => format!("failed: {e}"),
-        },
-        (None, "Abort") => format!("aborted: {}", m.abort_reason),
-        (None, _) => "completed".to_string(),
+    let outcome = match (&error, &lost, m.phase.as_str()) {
+        (Some(e), Some((p, _)), _) => format!("aborted: loss of contact with {p}: {e}"),
+        (Some(e), None, _) => format!("failed: {e}"),
+        (None, _, "Abort") => format!(
+            "aborted: {}",
+            abort_detail.as_deref().unwrap_or(&m.abort_reason)
+        ),
+        (None, _, _) => "completed".to_string(),
+    };
+    let abort_reason = match (&lost, m.abort_reason.as_str()) {
+        (Some(_), "None") => "LossOfContact".to_string(),
+        _ => m.abort_reason.clone(),
     };
     let sim_s = m.ticks as f64 * s.scenario.dt_s;
-    let report = serde_json::json!({
+    let mut report = serde_json::json!({
         "scenario": s.scenario.name,
         "scenario_file": a.scenario.display().to_string(),
         "seed": s.scenario.seed,
@@ -410,10 +549,17 @@ pub fn run(a: RunArgs) -> Result<i32> {
         "max_drift_m": m.max_drift_m,
         "mpc_fallbacks": m.mpc_fallbacks,
         "final_phase": m.phase,
-        "abort_reason": m.abort_reason,
+        "abort_reason": abort_reason,
         "mission": writer.mission_metrics(),
     });
-    std::fs::write(dir.join("report.json"), serde_json::to_string_pretty(&report)? + "\n")?;
+    if let Some(mv) = &s.manoeuvre {
+        report["manoeuvre"] = crate::manoeuvre::report(mv, &s, &dir)
+            .unwrap_or_else(|e| serde_json::json!({ "error": format!("{e:#}") }));
+    }
+    std::fs::write(
+        dir.join("report.json"),
+        serde_json::to_string_pretty(&report)? + "\n",
+    )?;
     println!("run       {}", dir.display());
     println!("outcome   {outcome}");
     println!("digest    {}", summary.digest);
@@ -435,6 +581,11 @@ pub fn run(a: RunArgs) -> Result<i32> {
         m.final_drift_m,
         m.mpc_fallbacks
     );
+    if let Some(mv) = &s.manoeuvre {
+        for line in crate::manoeuvre::summary_lines(mv, &report["manoeuvre"]) {
+            println!("{line}");
+        }
+    }
     if outcome != "completed" {
         eprintln!("floe: {outcome}");
         return Ok(1);

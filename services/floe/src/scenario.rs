@@ -7,9 +7,12 @@
 //! `[estimator]`, `[controller]`, `[supervisor]`). Unknown keys are rejected everywhere; a
 //! parse or range error names the file, line, column and field, and what was expected.
 //!
-//! The thesis scenarios in `scenarios/thesis/` are written from the presets below by
-//! `floe scenario write`, so that the files and the cores' `thesis()` constructors agree; a
-//! test checks that the checked-in files still parse and equal their preset.
+//! The thesis scenarios in `scenarios/thesis/` (and the abort scenarios in `scenarios/aborts/`)
+//! are written from the presets of [`crate::presets`] by `floe scenario write`, so that the files
+//! and the cores' `thesis()` constructors agree; `services/floe/tests/scenario_errors.rs` checks
+//! that the checked-in files pass `floe scenario check` and equal their preset, and that every
+//! file of the malformed-scenario table (`tests/scenarios/malformed/expected.toml`) fails with
+//! exactly its error.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -101,6 +104,10 @@ pub struct ParticipantOverride {
 pub struct Scenario {
     pub scenario: Meta,
     pub mission: Mission,
+    /// `[manoeuvre]`: an open-loop command schedule replacing the autopilots
+    /// (`scenarios/manoeuvres/`, see [`crate::manoeuvre`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub manoeuvre: Option<crate::manoeuvre::Manoeuvre>,
     pub location: Location,
     pub ice: IceSection,
     pub plant: PlantConfig,
@@ -113,6 +120,12 @@ pub struct Scenario {
 }
 
 /// A scenario that could not be loaded: file, line, column, field, what was expected.
+///
+/// Displayed as one line, `FILE:LINE:COLUMN: FIELD: MESSAGE`: LINE and COLUMN (1-based) point
+/// at the offending key (or value, for an array element and a TOML syntax error; at the table
+/// that lacks a key for a missing one); FIELD is the dotted path (`sensors.dvl.noise.white_std`,
+/// `controller.los.waypoints_ne_m[1]`); MESSAGE says what was found and what was expected, with
+/// the unit (`got -0.005, expected >= 0 m/s`).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{file}:{line}:{column}: {field}: {message}")]
 pub struct ScenarioError {
@@ -123,37 +136,223 @@ pub struct ScenarioError {
     pub message: String,
 }
 
-/// Line and column (1-based) of a byte offset.
+/// Line and column (1-based, the column in characters) of a byte offset.
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
+    let mut offset = offset.min(text.len());
+    while !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
+    let before = &text[..offset];
     let line = before.matches('\n').count() + 1;
-    let col = before.rsplit('\n').next().map(|l| l.chars().count()).unwrap_or(0) + 1;
+    let col = before
+        .rsplit('\n')
+        .next()
+        .map(|l| l.chars().count())
+        .unwrap_or(0)
+        + 1;
     (line, col)
 }
 
-/// Finds the byte span of a dotted key path (`sensors.dvl.rate_hz`) in a TOML text.
-fn span_of(text: &str, path: &str) -> Option<std::ops::Range<usize>> {
-    let doc: toml_edit::ImDocument<&str> = toml_edit::ImDocument::parse(text).ok()?;
+/// Splits one component of a dotted path into its key and array indices: `a[1][0]` → (`a`, [1, 0]).
+fn key_and_indices(part: &str) -> (&str, Vec<usize>) {
+    match part.split_once('[') {
+        Some((key, rest)) => {
+            let indices = rest
+                .split('[')
+                .filter_map(|i| i.trim_end_matches(']').parse().ok())
+                .collect();
+            (key, indices)
+        }
+        None => (part, Vec::new()),
+    }
+}
+
+/// The byte span of a dotted path (`sensors.dvl.rate_hz`, `controller.los.waypoints_ne_m[1][0]`)
+/// in a TOML document: the key's span, or the element's for an indexed path. `None` when the
+/// path is not in the document.
+fn span_of(doc: &toml_edit::ImDocument<&str>, path: &str) -> Option<std::ops::Range<usize>> {
     let mut item: &toml_edit::Item = doc.as_item();
+    let mut value: Option<&toml_edit::Value> = None;
     let mut span = None;
     for part in path.split('.') {
-        let (key, idx) = match part.split_once('[') {
-            Some((k, rest)) => (k, rest.trim_end_matches(']').parse::<usize>().ok()),
-            None => (part, None),
+        let (key, indices) = key_and_indices(part);
+        let (k, v) = match value {
+            Some(toml_edit::Value::InlineTable(t)) => {
+                let (k, v) = t.get_key_value(key)?;
+                (k, v)
+            }
+            Some(_) => return None,
+            None => item.as_table_like()?.get_key_value(key)?,
         };
-        let table = item.as_table_like()?;
-        let (k, v) = table.get_key_value(key)?;
         span = k.span().or(span);
         item = v;
-        if let Some(i) = idx {
-            let arr = item.as_array()?;
-            let val = arr.get(i)?;
-            span = val.span().or(span);
-            return span;
+        value = v.as_value();
+        for i in indices {
+            let element = value?.as_array()?.get(i)?;
+            span = element.span().or(span);
+            value = Some(element);
         }
     }
     span
 }
+
+/// Line and column of `field` in the document, or of its nearest ancestor present there
+/// (a missing key is reported at its table); 1:1 when none is.
+fn locate(doc: Option<&toml_edit::ImDocument<&str>>, text: &str, field: &str) -> (usize, usize) {
+    let Some(doc) = doc else {
+        return (1, 1);
+    };
+    let mut path = field;
+    loop {
+        if let Some(s) = span_of(doc, path) {
+            return line_col(text, s.start);
+        }
+        match path.rfind(['.', '[']) {
+            Some(i) => path = &path[..i],
+            None => return (1, 1),
+        }
+    }
+}
+
+/// The unit a field declares by the suffix of its name (`duration_s` → s, `rate_hz` → Hz);
+/// `None` for dimensionless fields and names without a unit suffix. Array indices are ignored.
+pub fn unit_of(field: &str) -> Option<&'static str> {
+    const SUFFIXES: &[(&str, &str)] = &[
+        ("_w_m2_sr_nm", "W m^-2 sr^-1 nm^-1"),
+        ("_radps_per_sqrt_hz", "rad/s/sqrt(Hz)"),
+        ("_mps2_per_sqrt_hz", "m/s^2/sqrt(Hz)"),
+        ("_rpm_per_mps2", "rpm s^2/m"),
+        ("_rpm_per_mps", "rpm s/m"),
+        ("_rpm_per_m", "rpm/m"),
+        ("_m_per_rad", "m/rad"),
+        ("_kg_m3", "kg/m^3"),
+        ("_rad_s", "rad/s"),
+        ("_rev_s", "rev/s"),
+        ("_per_s", "1/s"),
+        ("_per_m", "1/m"),
+        ("_radps", "rad/s"),
+        ("_mps2", "m/s^2"),
+        ("_mps", "m/s"),
+        ("_m2", "m^2"),
+        ("_deg", "deg"),
+        ("_rad", "rad"),
+        ("_hz", "Hz"),
+        ("_wh", "Wh"),
+        ("_w", "W"),
+        ("_n", "N"),
+        ("_j", "J"),
+        ("_s", "s"),
+        ("_m", "m"),
+    ];
+    let leaf = field.rsplit('.').next().unwrap_or(field);
+    let leaf = leaf.split('[').next().unwrap_or(leaf);
+    SUFFIXES
+        .iter()
+        .find(|(suffix, _)| leaf.ends_with(suffix))
+        .map(|(_, unit)| *unit)
+}
+
+/// What a value of the thesis presets at `path` looks like, for "missing" errors: the kind of
+/// value with its unit and an example (`a number in deg, e.g. start_heading_deg = 90.0`), or the
+/// keys of a table. `None` when no preset has the path (e.g. a field of another enum variant).
+fn expected_shape(path: &str) -> Option<String> {
+    let leaf = path.rsplit('.').next().unwrap_or(path);
+    let value = crate::presets::ALL.iter().find_map(|(stem, _, _)| {
+        let preset = toml::Value::try_from(crate::presets::preset(stem)?).ok()?;
+        path.split('.')
+            .try_fold(preset, |v, key| v.get(key).cloned())
+    })?;
+    let unit = unit_of(path)
+        .map(|u| format!(" in {u}"))
+        .unwrap_or_default();
+    Some(match &value {
+        toml::Value::Table(t) => format!(
+            "a table [{path}] with {}",
+            t.keys().cloned().collect::<Vec<_>>().join(", ")
+        ),
+        toml::Value::Float(_) => format!("a number{unit}, e.g. {leaf} = {value}"),
+        toml::Value::Integer(_) => format!("a whole number{unit}, e.g. {leaf} = {value}"),
+        toml::Value::Boolean(_) => format!("true or false, e.g. {leaf} = {value}"),
+        toml::Value::String(_) => format!("a string, e.g. {leaf} = {value}"),
+        toml::Value::Array(a) => format!("an array of {}{unit}", a.len()),
+        toml::Value::Datetime(_) => format!("a date, e.g. {leaf} = {value}"),
+    })
+}
+
+/// serde's Rust type names in "invalid type" messages, in words.
+fn type_in_words(message: &str) -> String {
+    let mut m = message.to_string();
+    for (rust, words) in [
+        ("expected u64", "expected a whole number >= 0"),
+        ("expected u32", "expected a whole number >= 0"),
+        ("expected usize", "expected a whole number >= 0"),
+        ("expected u16", "expected a whole number >= 0"),
+        ("expected u8", "expected a whole number >= 0"),
+        ("expected i64", "expected a whole number"),
+        ("expected i32", "expected a whole number"),
+        ("expected f64", "expected a number"),
+        ("expected a sequence", "expected an array"),
+        ("expected a map", "expected a table"),
+    ] {
+        if let Some(rest) = m.strip_suffix(rust) {
+            m = format!("{rest}{words}");
+        }
+    }
+    if let Some(i) = m.find("expected struct ") {
+        m = format!("{}expected a table", &m[..i]);
+    }
+    m
+}
+
+/// The dotted field a TOML syntax error at `offset` belongs to: the table header in force and
+/// the key on the error's line, if any.
+fn syntax_field(text: &str, offset: usize) -> String {
+    let (line, _) = line_col(text, offset);
+    let lines: Vec<&str> = text.lines().collect();
+    let here = lines.get(line - 1).copied().unwrap_or("").trim();
+    let header = |l: &str| {
+        let l = l.trim();
+        l.starts_with('[').then(|| {
+            l.trim_start_matches('[')
+                .split([']', '#'])
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_string()
+        })
+    };
+    if let Some(h) = header(here) {
+        return h;
+    }
+    let table = lines[..line.saturating_sub(1).min(lines.len())]
+        .iter()
+        .rev()
+        .find_map(|l| header(l));
+    let key = here
+        .split_once('=')
+        .map(|(k, _)| k.trim().trim_matches('"').to_string())
+        .filter(|k| !k.is_empty() && !k.starts_with('#'));
+    match (table, key) {
+        (Some(t), Some(k)) => format!("{t}.{k}"),
+        (Some(t), None) => t,
+        (None, Some(k)) => k,
+        (None, None) => "(document)".into(),
+    }
+}
+
+/// A core's config error as (dotted field, message): the field gets its section prefix when the
+/// core reports it without one.
+fn core_error(section: &str, field: &str, value: &str, expected: &str) -> (String, String) {
+    let field = if field == section || field.starts_with(&format!("{section}.")) {
+        field.to_string()
+    } else {
+        format!("{section}.{field}")
+    };
+    (field, format!("got {value}, expected {expected}"))
+}
+
+/// The participants a scenario can override.
+const PARTICIPANTS: [&str; 5] = ["plant", "sensors", "estimator", "controller", "supervisor"];
 
 impl Scenario {
     /// Loads and validates a scenario file.
@@ -161,16 +360,46 @@ impl Scenario {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| ScenarioError {
             file: file.clone(),
-            line: 0,
-            column: 0,
+            line: 1,
+            column: 1,
             field: "(file)".into(),
-            message: format!("cannot read: {e}"),
+            message: format!("cannot read: {e}; expected a readable TOML scenario file"),
         })?;
         Self::parse(&text, &file)
     }
 
-    /// Parses and validates scenario text (`file` names it in errors).
+    /// Parses and validates scenario text (`file` names it in errors; a `[ice]` grid file is
+    /// read relative to `file`'s folder and must parse).
     pub fn parse(text: &str, file: &str) -> Result<Scenario, ScenarioError> {
+        let error =
+            |(line, column): (usize, usize), field: String, message: String| ScenarioError {
+                file: file.to_string(),
+                line,
+                column,
+                field,
+                message,
+            };
+        let doc = match toml_edit::ImDocument::parse(text) {
+            Ok(doc) => doc,
+            Err(e) => {
+                let offset = e.span().map(|s| s.start).unwrap_or(0);
+                let mut message = e.message().trim().replace('\n', "; ");
+                if !message.contains("expected") {
+                    message.push_str(if message.starts_with("duplicate key") {
+                        "; expected each key once per table"
+                    } else if message.contains("string") {
+                        "; expected a string closed by its quote on the same line"
+                    } else {
+                        "; expected valid TOML (https://toml.io/en/v1.0.0)"
+                    });
+                }
+                return Err(error(
+                    line_col(text, offset),
+                    syntax_field(text, offset),
+                    format!("TOML syntax error: {message}"),
+                ));
+            }
+        };
         let de = toml::de::Deserializer::new(text);
         let mut path = String::new();
         let parsed: Result<Scenario, _> = serde_path_to_error::deserialize(de).map_err(|e| {
@@ -180,89 +409,293 @@ impl Scenario {
         let scenario = match parsed {
             Ok(s) => s,
             Err(e) => {
-                let (line, column) = e
+                let message = e.message().trim().replace('\n', "; ");
+                let parent = if path.is_empty() || path == "." {
+                    String::new()
+                } else {
+                    path
+                };
+                let at = e
                     .span()
                     .map(|s| line_col(text, s.start))
-                    .or_else(|| span_of(text, &path).map(|s| line_col(text, s.start)))
-                    .unwrap_or((0, 0));
-                let field = if path.is_empty() || path == "." { "(document)".to_string() } else { path };
-                return Err(ScenarioError {
-                    file: file.to_string(),
-                    line,
-                    column,
-                    field,
-                    message: e.message().trim().to_string(),
-                });
+                    .unwrap_or_else(|| locate(Some(&doc), text, &parent));
+                if let Some(key) = message
+                    .strip_prefix("missing field `")
+                    .and_then(|m| m.strip_suffix('`'))
+                {
+                    let field = if parent.is_empty() {
+                        key.to_string()
+                    } else {
+                        format!("{parent}.{key}")
+                    };
+                    let shape = expected_shape(&field).unwrap_or_else(|| {
+                        let unit = unit_of(&field)
+                            .map(|u| format!(" in {u}"))
+                            .unwrap_or_default();
+                        format!("a value{unit}")
+                    });
+                    let what = if shape.starts_with("a table") {
+                        "section"
+                    } else {
+                        "key"
+                    };
+                    return Err(error(
+                        locate(Some(&doc), text, &parent),
+                        field,
+                        format!("missing {what}, expected {shape} (a scenario states every value)"),
+                    ));
+                }
+                let field = if parent.is_empty() {
+                    "(document)".to_string()
+                } else {
+                    parent
+                };
+                let mut message = type_in_words(&message);
+                if message.starts_with("invalid ") {
+                    if let Some(u) = unit_of(&field) {
+                        message = format!("{message}, in {u}");
+                    }
+                }
+                return Err(error(at, field, message));
             }
         };
         if let Err((field, message)) = scenario.validate() {
-            let (line, column) = span_of(text, &field).map(|s| line_col(text, s.start)).unwrap_or((0, 0));
-            return Err(ScenarioError { file: file.to_string(), line, column, field, message });
+            return Err(error(locate(Some(&doc), text, &field), field, message));
+        }
+        if let IceSection::Grid { file: grid } = &scenario.ice {
+            let base = Path::new(file).parent().unwrap_or(Path::new(""));
+            let path = base.join(grid);
+            let at = locate(Some(&doc), text, "ice.file");
+            let grid_text = std::fs::read_to_string(&path).map_err(|e| {
+                error(
+                    at,
+                    "ice.file".into(),
+                    format!(
+                        "cannot read {}: {e}; expected a gridded ice-draft file, its path relative to the scenario's folder",
+                        path.display()
+                    ),
+                )
+            })?;
+            floe_plant::IceField::parse_grid(&grid_text)
+                .map_err(|e| error(at, "ice.file".into(), format!("{}: {e}", path.display())))?;
         }
         Ok(scenario)
     }
 
-    /// Range checks with units; returns (dotted field, message).
+    /// Range checks with units; returns (dotted field, message). The message says what was found
+    /// and what was expected, e.g. `got -0.04 s, expected 0 s < dt_s <= 1 s`.
     pub fn validate(&self) -> Result<(), (String, String)> {
+        let fail = |field: &str, message: String| Err((field.to_string(), message));
         let m = &self.scenario;
-        let check = |ok: bool, field: &str, msg: String| if ok { Ok(()) } else { Err((field.to_string(), msg)) };
-        check(
-            m.dt_s.is_finite() && m.dt_s > 0.0 && m.dt_s <= 1.0,
-            "scenario.dt_s",
-            format!("{} s: expected 0 < dt_s ≤ 1 s", m.dt_s),
-        )?;
-        check(
-            m.duration_s.is_finite() && m.duration_s > 0.0 && m.duration_s <= 86_400.0,
-            "scenario.duration_s",
-            format!("{} s: expected 0 < duration_s ≤ 86400 s", m.duration_s),
-        )?;
-        let ticks = m.duration_s / m.dt_s;
-        check(
-            (ticks - ticks.round()).abs() < 1e-9 * ticks.max(1.0),
-            "scenario.duration_s",
-            format!("{} s is not a whole number of ticks of {} s", m.duration_s, m.dt_s),
-        )?;
-        check(
-            (0.0..=500.0).contains(&self.mission.start_ned_m[2]),
-            "mission.start_ned_m",
-            format!("depth {} m: expected 0 … 500 m", self.mission.start_ned_m[2]),
-        )?;
-        check(
-            (-90.0..=90.0).contains(&self.location.latitude_deg),
-            "location.latitude_deg",
-            format!("{}°: expected −90° … 90°", self.location.latitude_deg),
-        )?;
-        check(
-            (-180.0..=360.0).contains(&self.location.longitude_deg),
-            "location.longitude_deg",
-            format!("{}°: expected −180° … 360°", self.location.longitude_deg),
-        )?;
-        self.date().map_err(|e| ("location.date".to_string(), e))?;
-        for (name, o) in &self.participants {
-            check(
-                ["plant", "sensors", "estimator", "controller", "supervisor"].contains(&name.as_str()),
-                &format!("participants.{name}"),
-                "expected one of plant, sensors, estimator, controller, supervisor".into(),
-            )?;
-            check(
-                !(o.external && o.command.is_some()),
-                &format!("participants.{name}"),
-                "`command` and `external = true` exclude each other".into(),
-            )?;
+        if !(m.dt_s.is_finite() && m.dt_s > 0.0 && m.dt_s <= 1.0) {
+            return fail(
+                "scenario.dt_s",
+                format!("got {} s, expected 0 s < dt_s <= 1 s", m.dt_s),
+            );
         }
-        self.plant.validate().map_err(|e| (format!("plant.{}", e.field), e.to_string()))?;
-        self.sensors.validate().map_err(|e| (format!("sensors.{}", e.field), e.to_string()))?;
-        self.estimator.validate().map_err(|e| (format!("estimator.{}", e.field), e.to_string()))?;
-        self.controller.validate().map_err(|e| (format!("controller.{}", e.field), e.to_string()))?;
-        self.supervisor.validate().map_err(|e| (format!("supervisor.{}", e.field), e.to_string()))?;
+        if !(m.duration_s.is_finite() && m.duration_s > 0.0 && m.duration_s <= 86_400.0) {
+            return fail(
+                "scenario.duration_s",
+                format!(
+                    "got {} s, expected 0 s < duration_s <= 86400 s",
+                    m.duration_s
+                ),
+            );
+        }
+        let ticks = m.duration_s / m.dt_s;
+        if (ticks - ticks.round()).abs() >= 1e-9 * ticks.max(1.0) {
+            return fail(
+                "scenario.duration_s",
+                format!(
+                    "got {} s = {ticks} ticks, expected a whole number of ticks of dt_s = {} s",
+                    m.duration_s, m.dt_s
+                ),
+            );
+        }
+        // One base step for every service: each core integrates with its own copy of Δt.
+        for (field, dt) in [
+            ("plant.dt_s", self.plant.dt_s),
+            ("sensors.dt_s", self.sensors.dt_s),
+            ("controller.dt_s", self.controller.dt_s),
+        ] {
+            if (dt - m.dt_s).abs() > 1e-12 {
+                return fail(
+                    field,
+                    format!(
+                        "got {dt} s, expected scenario.dt_s = {} s (every service steps with the base tick)",
+                        m.dt_s
+                    ),
+                );
+            }
+        }
+
+        let mi = &self.mission;
+        for (i, axis) in [(0, "north"), (1, "east")] {
+            if !mi.start_ned_m[i].is_finite() {
+                return fail(
+                    &format!("mission.start_ned_m[{i}]"),
+                    format!(
+                        "got {}, expected a finite {axis} position in m",
+                        mi.start_ned_m[i]
+                    ),
+                );
+            }
+        }
+        let depth = mi.start_ned_m[2];
+        if !(0.0..=100.0).contains(&depth) {
+            return fail(
+                "mission.start_ned_m[2]",
+                format!(
+                    "got depth {depth} m, expected 0 m to 100 m (the REMUS 100's depth rating)"
+                ),
+            );
+        }
+        if !(-360.0..=360.0).contains(&mi.start_heading_deg) {
+            return fail(
+                "mission.start_heading_deg",
+                format!(
+                    "got {} deg, expected -360 deg to 360 deg",
+                    mi.start_heading_deg
+                ),
+            );
+        }
+        if !(0.0..=2.6).contains(&mi.start_speed_mps) {
+            return fail(
+                "mission.start_speed_mps",
+                format!(
+                    "got {} m/s, expected 0 m/s to 2.6 m/s (the REMUS 100's top speed, 5 kn)",
+                    mi.start_speed_mps
+                ),
+            );
+        }
+
+        let loc = &self.location;
+        if !(-90.0..=90.0).contains(&loc.latitude_deg) {
+            return fail(
+                "location.latitude_deg",
+                format!("got {} deg, expected -90 deg to 90 deg", loc.latitude_deg),
+            );
+        }
+        if !(-180.0..=180.0).contains(&loc.longitude_deg) {
+            return fail(
+                "location.longitude_deg",
+                format!(
+                    "got {} deg, expected -180 deg to 180 deg",
+                    loc.longitude_deg
+                ),
+            );
+        }
+        let date = self.date().map_err(|e| ("location.date".to_string(), e))?;
+        if let Err(e) = floe_sensors::declination_rad(loc.latitude_deg, loc.longitude_deg, date) {
+            use floe_sensors::DeclinationError as D;
+            let message = match e {
+                D::InvalidDate { date } => {
+                    format!("got {date}, expected a calendar date YYYY-MM-DD that exists")
+                }
+                D::OutsideModelValidity { date, min, max } => format!(
+                    "got {date}, expected a date within the World Magnetic Model's validity, {min} to {max}"
+                ),
+                other => other.to_string(),
+            };
+            return fail("location.date", message);
+        }
+
+        match &self.ice {
+            IceSection::Generated(cfg) => cfg.validate().map_err(|e| match e {
+                floe_plant::IceError::Invalid {
+                    field,
+                    value,
+                    expected,
+                } => core_error("ice", &field, &value, &expected),
+                other => ("ice".to_string(), other.to_string()),
+            })?,
+            IceSection::Grid { file } => {
+                if file.as_os_str().is_empty() {
+                    return fail(
+                        "ice.file",
+                        "got an empty path, expected a gridded ice-draft file relative to the scenario's folder".into(),
+                    );
+                }
+            }
+            IceSection::Flat { draft_m, snow_m } => {
+                for (field, v) in [("ice.draft_m", draft_m), ("ice.snow_m", snow_m)] {
+                    if !(v.is_finite() && *v >= 0.0) {
+                        return fail(field, format!("got {v} m, expected >= 0 m"));
+                    }
+                }
+            }
+        }
+
+        for (name, o) in &self.participants {
+            let field = format!("participants.{name}");
+            if !PARTICIPANTS.contains(&name.as_str()) {
+                return fail(
+                    &field,
+                    format!(
+                        "unknown participant `{name}`, expected one of {}",
+                        PARTICIPANTS.join(", ")
+                    ),
+                );
+            }
+            if o.external && o.command.is_some() {
+                return fail(
+                    &field,
+                    "got both `command` and `external = true`, expected one of them (`command`: floe starts that program; `external`: it joins by itself)".into(),
+                );
+            }
+            if o.command.as_ref().is_some_and(|c| c.is_empty()) {
+                return fail(
+                    &format!("{field}.command"),
+                    "got an empty command, expected a program and its arguments".into(),
+                );
+            }
+        }
+
+        self.plant
+            .validate()
+            .map_err(|e| core_error("plant", &e.field, &e.value, &e.expected))?;
+        self.sensors
+            .validate()
+            .map_err(|e| core_error("sensors", &e.field, &e.value, &e.expected))?;
+        self.estimator
+            .validate()
+            .map_err(|e| core_error("estimator", &e.field, &e.value, &e.expected))?;
+        self.controller
+            .validate()
+            .map_err(|e| core_error("controller", &e.field, &e.value, &e.expected))?;
+        self.supervisor
+            .validate()
+            .map_err(|e| core_error("supervisor", &e.field, &e.value, &e.expected))?;
+
+        // One L_min (eq. 3.10): the controller's threshold and the supervisor's low-radiance log.
+        let l_min = self.supervisor.radiance.l_min_w_m2_sr_nm;
+        let field = "supervisor.radiance.l_min_w_m2_sr_nm";
+        if l_min < 0.0 {
+            return fail(
+                field,
+                format!("got {l_min} W m^-2 sr^-1 nm^-1, expected >= 0 W m^-2 sr^-1 nm^-1"),
+            );
+        }
+        let threshold = self.controller.uhi_law.radiance_threshold;
+        if l_min != threshold {
+            return fail(
+                field,
+                format!(
+                    "got {l_min} W m^-2 sr^-1 nm^-1, expected controller.uhi_law.radiance_threshold = {threshold} W m^-2 sr^-1 nm^-1 (one L_min, eq. 3.10)"
+                ),
+            );
+        }
+        if let Some(m) = &self.manoeuvre {
+            m.validate(self)?;
+        }
         Ok(())
     }
 
     /// The location's date.
     pub fn date(&self) -> Result<floe_sensors::CalendarDate, String> {
         let parts: Vec<&str> = self.location.date.split('-').collect();
-        let bad = || format!("`{}`: expected a date YYYY-MM-DD", self.location.date);
-        if parts.len() != 3 {
+        let bad = || format!("got \"{}\", expected a date YYYY-MM-DD", self.location.date);
+        if parts.len() != 3 || parts.iter().any(|p| p.is_empty()) {
             return Err(bad());
         }
         let year = parts[0].parse().map_err(|_| bad())?;
@@ -284,86 +717,5 @@ impl Scenario {
     /// The scenario as TOML (what `floe scenario write` puts in a file).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("scenario serialises")
-    }
-}
-
-/// The thesis' cases (and what goes beyond them), built from the cores' thesis constructors.
-pub mod presets {
-    use super::*;
-
-    /// (file stem, description, source) of every preset.
-    pub const ALL: &[(&str, &str, &str)] = &[
-        ("perfect-state", "Lawn-mower survey at 15 m depth with the controller fed the true state", "Thesis section 3.1 and 4.3, Fig. 4.7"),
-        ("sensors-ekf", "Lawn-mower survey at 15 m depth, sensor models and the unaided 9-state EKF", "Thesis sections 3.2 and 4.1-4.3, Tables 3.1-3.2, Figs. 4.1-4.8"),
-        ("uhi-general", "UHI altitude law under the ice, general case", "Thesis section 4.4.1, Table 4.1, Figs. 4.10-4.18"),
-        ("uhi-conservative", "UHI altitude law, conservative case", "Thesis section 4.4.2, Table 4.2, Figs. 4.19, 4.21, 4.23-4.24"),
-        ("uhi-risk-willing", "UHI altitude law, risk-willing case", "Thesis section 4.4.2, Table 4.2, Figs. 4.20, 4.22-4.24"),
-        ("uhi-mpc", "UHI altitude law with the altitude MPC on the pitch reference", "Thesis sections 3.4 and 4.4.4, Table 4.3, Figs. 4.25-4.26"),
-        ("aided-ekf", "Beyond the thesis: the EKF with bias states aided by USBL fixes", "Thesis section 4.5, Fig. 4.27 (further work)"),
-    ];
-
-    /// The preset called `name`.
-    pub fn preset(name: &str) -> Option<Scenario> {
-        let (stem, description, source) = *ALL.iter().find(|p| p.0 == name)?;
-        let uhi = stem.starts_with("uhi");
-        let depth = if uhi { 10.0 } else { 15.0 };
-        let seed = 1;
-        let mut controller = match stem {
-            "uhi-mpc" => ControllerConfig::thesis_uhi_mpc(),
-            _ if uhi => ControllerConfig::thesis_uhi(),
-            _ => ControllerConfig::thesis_sensor(),
-        };
-        match stem {
-            "uhi-conservative" => controller.uhi_law = floe_controller::UhiLawConfig::conservative(),
-            "uhi-risk-willing" => controller.uhi_law = floe_controller::UhiLawConfig::risk_willing(),
-            _ => {}
-        }
-        // Deviations from the thesis' printed settings, each an option whose thesis form stays
-        // available (see the scenario README section "Deviations"):
-        // - LOS crab angle low-passed (5 s): the raw β = asin(v/U) of eq. 2.47 feeds the
-        //   vehicle's own turning sway back into ψ_d (a ±1° heading limit cycle).
-        controller.los.crab_filter_s = 5.0;
-        if stem == "uhi-mpc" {
-            // - MPC plans from θ_d and estimates heave: the thesis' integrate mode oscillates
-            //   ±15° on this plant.
-            controller.mpc.theta_d_mode = floe_controller::ThetaDMode::ReferenceState;
-            controller.mpc.heave_filter_s = 5.0;
-        }
-        let mut supervisor = SupervisorConfig::thesis();
-        supervisor.radiance.l_min_w_m2_sr_nm = controller.uhi_law.radiance_threshold;
-        let mut sensors = SensorsConfig::thesis();
-        let mut estimator = EstimatorConfig::thesis(0.0);
-        // - The EKF linearises with the full Jacobian: with the thesis' frozen R(Θ̂), T(Θ̂)
-        //   pitch and roll are unobservable and Table 3.2's gyro Gauss–Markov error drives
-        //   pitch to the θ = ±90° singularity within about a minute.
-        estimator.linearisation = floe_estimator::Linearisation::Jacobian;
-        if stem == "aided-ekf" {
-            estimator = EstimatorConfig::thesis_aided(0.0);
-            sensors.usbl.enabled = true;
-        }
-        Some(Scenario {
-            scenario: Meta {
-                name: stem.into(),
-                description: description.into(),
-                source: source.into(),
-                seed,
-                duration_s: 1000.0,
-                dt_s: 0.04,
-            },
-            mission: Mission {
-                start_ned_m: [225.0, 50.0, depth],
-                start_heading_deg: 90.0,
-                start_speed_mps: 1.3,
-                feedback: if stem == "perfect-state" { Feedback::Truth } else { Feedback::Estimate },
-            },
-            location: Location { latitude_deg: 78.0, longitude_deg: 15.5, date: "2020-06-01".into() },
-            ice: IceSection::Generated(IceConfig::thesis_like(seed)),
-            plant: PlantConfig::remus100_thesis(),
-            sensors,
-            estimator,
-            controller,
-            supervisor,
-            participants: BTreeMap::new(),
-        })
     }
 }

@@ -11,7 +11,11 @@ use crate::scenario::{Feedback, IceSection, Scenario};
 pub const SERVICES: [&str; 5] = ["plant", "sensors", "estimator", "controller", "supervisor"];
 
 fn input(from: &str, topic: &str, delayed: bool) -> InputSpec {
-    InputSpec { from: from.into(), topic: topic.into(), delayed }
+    InputSpec {
+        from: from.into(),
+        topic: topic.into(),
+        delayed,
+    }
 }
 
 /// The roster of a mission run. The actuator command (controller → plant) and the mission
@@ -26,8 +30,19 @@ pub fn roster(observers: Vec<String>) -> Roster {
     Roster {
         participants: vec![
             p("plant", vec![input("controller", "command", true)], "truth"),
-            p("sensors", vec![input("plant", "truth", false)], "measurements"),
-            p("estimator", vec![input("sensors", "measurements", false), input("plant", "truth", false)], "estimate"),
+            p(
+                "sensors",
+                vec![input("plant", "truth", false)],
+                "measurements",
+            ),
+            p(
+                "estimator",
+                vec![
+                    input("sensors", "measurements", false),
+                    input("plant", "truth", false),
+                ],
+                "estimate",
+            ),
             p(
                 "controller",
                 vec![
@@ -56,12 +71,16 @@ pub fn roster(observers: Vec<String>) -> Roster {
 pub fn ice_field(s: &Scenario, base: &std::path::Path) -> Result<floe_plant::IceField> {
     Ok(match &s.ice {
         IceSection::Generated(cfg) => {
-            floe_plant::ice::generator::generate(cfg).map_err(|e| anyhow!("ice: {e}"))?.field
+            floe_plant::ice::generator::generate(cfg)
+                .map_err(|e| anyhow!("ice: {e}"))?
+                .field
         }
         IceSection::Grid { file } => {
             let path = base.join(file);
-            let text = std::fs::read_to_string(&path).with_context(|| format!("ice grid {}", path.display()))?;
-            floe_plant::IceField::parse_grid(&text).map_err(|e| anyhow!("ice grid {}: {e}", path.display()))?
+            let text = std::fs::read_to_string(&path)
+                .with_context(|| format!("ice grid {}", path.display()))?;
+            floe_plant::IceField::parse_grid(&text)
+                .map_err(|e| anyhow!("ice grid {}: {e}", path.display()))?
         }
         IceSection::Flat { draft_m, snow_m } => {
             floe_plant::IceField::flat(*draft_m, Some(*snow_m)).map_err(|e| anyhow!("ice: {e}"))?
@@ -80,9 +99,17 @@ pub fn declination(s: &Scenario) -> Result<f64> {
 pub fn initial_state(s: &Scenario) -> floe_plant::InitialState {
     let m = &s.mission;
     let mut init = floe_plant::InitialState::thesis(m.start_ned_m[2], &s.plant);
-    init.eta = [m.start_ned_m[0], m.start_ned_m[1], m.start_ned_m[2], 0.0, 0.0, m.start_heading_deg.to_radians()];
+    init.eta = [
+        m.start_ned_m[0],
+        m.start_ned_m[1],
+        m.start_ned_m[2],
+        0.0,
+        0.0,
+        m.start_heading_deg.to_radians(),
+    ];
     init.nu = [m.start_speed_mps, 0.0, 0.0, 0.0, 0.0, 0.0];
-    init.actuators.shaft_rev_s = floe_plant::manoeuvre::steady_shaft_speed_rev_s(&s.plant.vehicle, m.start_speed_mps);
+    init.actuators.shaft_rev_s =
+        floe_plant::manoeuvre::steady_shaft_speed_rev_s(&s.plant.vehicle, m.start_speed_mps);
     init
 }
 
@@ -100,7 +127,8 @@ pub fn mission_plan(s: &Scenario) -> floe_supervisor::MissionPlan {
 
 /// The supervisor shell of a scenario (also the report's shadow supervisor).
 pub fn supervisor(s: &Scenario) -> Result<floe_supervisor::shell::SupervisorShell> {
-    floe_supervisor::shell::SupervisorShell::new(&s.supervisor, &mission_plan(s)).map_err(|e| anyhow!("supervisor: {e}"))
+    floe_supervisor::shell::SupervisorShell::new(&s.supervisor, &mission_plan(s))
+        .map_err(|e| anyhow!("supervisor: {e}"))
 }
 
 /// Builds one service's participant.
@@ -108,7 +136,8 @@ pub fn build(s: &Scenario, base: &std::path::Path, name: &str) -> Result<Box<dyn
     let init = initial_state(s);
     Ok(match name {
         "plant" => Box::new(
-            floe_plant::shell::PlantShell::new(&s.plant, ice_field(s, base)?, init).map_err(|e| anyhow!("plant: {e}"))?,
+            floe_plant::shell::PlantShell::new(&s.plant, ice_field(s, base)?, init)
+                .map_err(|e| anyhow!("plant: {e}"))?,
         ),
         "sensors" => Box::new(
             floe_sensors::shell::SensorsShell::new(&s.sensors, s.scenario.seed, declination(s)?)
@@ -123,10 +152,18 @@ pub fn build(s: &Scenario, base: &std::path::Path, name: &str) -> Result<Box<dyn
                 v_body_mps: [init.nu[0], init.nu[1], init.nu[2]],
             };
             Box::new(
-                floe_estimator::shell::EstimatorShell::new(&cfg, initial, s.mission.feedback == Feedback::Truth)
-                    .map_err(|e| anyhow!("estimator: {e}"))?,
+                floe_estimator::shell::EstimatorShell::new(
+                    &cfg,
+                    initial,
+                    s.mission.feedback == Feedback::Truth,
+                )
+                .map_err(|e| anyhow!("estimator: {e}"))?,
             )
         }
+        "controller" if s.manoeuvre.is_some() => Box::new(
+            crate::manoeuvre::ManoeuvreController::new(s.manoeuvre.as_ref().expect("checked"), s)
+                .context("controller (manoeuvre)")?,
+        ),
         "controller" => {
             let initial = floe_controller::ControllerInitial {
                 start_ne_m: [init.eta[0], init.eta[1]],
@@ -135,11 +172,18 @@ pub fn build(s: &Scenario, base: &std::path::Path, name: &str) -> Result<Box<dyn
                 pitch_rad: init.eta[4],
             };
             Box::new(
-                floe_controller::shell::ControllerShell::new(&s.controller, &initial, s.sensors.lookahead.distance_m)
-                    .map_err(|e| anyhow!("controller: {e}"))?,
+                floe_controller::shell::ControllerShell::new(
+                    &s.controller,
+                    &initial,
+                    s.sensors.lookahead.distance_m,
+                )
+                .map_err(|e| anyhow!("controller: {e}"))?,
             )
         }
         "supervisor" => Box::new(supervisor(s)?),
-        other => anyhow::bail!("`{other}` is not a service (expected one of {})", SERVICES.join(", ")),
+        other => anyhow::bail!(
+            "`{other}` is not a service (expected one of {})",
+            SERVICES.join(", ")
+        ),
     })
 }

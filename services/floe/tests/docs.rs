@@ -28,15 +28,20 @@ fn paths_in(text: &str) -> Vec<String> {
             continue;
         }
         let c = chunk.trim();
-        let looks =
-            (c.contains('/') || c.ends_with(".md") || c.ends_with(".toml") || c.ends_with(".rs"))
+        let looks = (c.contains('/') || c.ends_with(".md") || c.ends_with(".toml") || c.ends_with(".rs"))
                 && !c.contains(' ')
                 && !c.contains("://")
                 && !c.starts_with("floe/")
                 && !c.contains('<')
                 && !c.contains('*')
                 && !c.starts_with("--")
-                && !c.starts_with("tcp/");
+                && !c.starts_with("tcp/")
+            // Build outputs and code snippets are not repository paths.
+            && !c.starts_with("target/")
+            && !c.starts_with("runs/")
+            && !c.contains('(')
+            && !c.contains('"')
+            && !c.contains('=');
         if looks {
             out.push(c.trim_end_matches(':').to_string());
         }

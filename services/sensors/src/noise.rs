@@ -27,6 +27,44 @@
 //!   means τ = 10 s); the lag-1 autocorrelation of the sampled process is `e^{−μ h}`.
 //!
 //! With this reading the continuous driving noise has intensity `q = 2 μ σ_M²`.
+//!
+//! ## Other readings, and which one the thesis' results support
+//!
+//! Any first-order Gauss–Markov error is a (stationary σ, μ) pair, so another reading of
+//! Table 3.2 needs no other code, only other numbers in the scenario. If `σ_M` is the standard
+//! deviation of a *discrete* driving sequence `w_k`, held over the sample interval `h`
+//! (Simulink's Random Number block feeding eq. 3.1), and the pole is `1/τ`, the stationary
+//! standard deviation is
+//!
+//! ```text
+//! σ_stationary = σ_M τ √tanh(h / 2τ)
+//! ```
+//!
+//! (exact discretisation: `v[k+1] = φ v[k] + τ (1 − φ) w_k`, `φ = e^{−h/τ}`, variance
+//! `τ² σ_M² (1 − φ)/(1 + φ)`). Measured on `sensors-ekf` (seed 1, 1000 s; issue 4), thesis
+//! Fig. 4.6 shows roll/pitch errors of about 0.2° and about 10 m of horizontal drift:
+//!
+//! | reading | gyro σ, τ | DVL σ, τ | frozen EKF (thesis) | Jacobian EKF |
+//! |---|---|---|---|---|
+//! | A (this module): σ_M stationary, μ_M = 1/τ | 0.035 rad/s, 10 s | 0.3 m/s, 10 s | pitch diverges at 69 s | drift 5.2 m at 1000 s, max 41 m; roll/pitch RMS 50°/13° |
+//! | B: σ_M stationary, τ = μ_M = 0.1 s | 0.035, 0.1 s | 0.3, 0.1 s | the vehicle, steered by the estimate, passes ±85° pitch at 888 s | pitch diverges at 0.8 s |
+//! | C: σ_M discrete driving std, τ = μ_M = 0.1 s | 7.8e-4, 0.1 s | 0.026, 0.1 s | drift 1.5 m (max 1.5 m); roll/pitch RMS 1.1°/0.4° | drift 4.5 m; roll wanders to 172° (RMS 21°) |
+//! | D: σ_M discrete driving std, μ_M = 1/τ | 7.8e-3, 10 s | 0.30, 10 s | the vehicle passes ±85° pitch at 593 s | drift 2.6 m, max 46 m; roll/pitch RMS 17°/12° |
+//!
+//! (C at the sensors' own rates: IMU h = 0.01 s, pressure and compass 0.04 s, DVL 0.2 s.) On
+//! seeds 2–4 reading C with the frozen filter gives final drifts of 0.6, 1.2, 0.4 m and
+//! roll/pitch RMS of 0.3–0.5°/0.2–0.4°; reading A with the Jacobian filter gives 61 m and 78 m
+//! on seeds 3 and 5, and on seeds 2 and 4 the vehicle, steered by the estimate, leaves the ice
+//! map or hits the ice. So reading C is the only one under
+//! which the thesis' own (frozen) filter survives the 1000 s mission, with attitude errors of
+//! the thesis' order (0.2–1°), but its drift is ten times smaller than the thesis' 10 m and its
+//! Gauss–Markov errors are not "slowly varying" (τ = 0.1 s) as the thesis describes them;
+//! readings A and D give the slowly varying errors and the drift's order (tens of metres:
+//! σ ≈ 0.3 √(2 · 10 · 1000) = 42 m per axis for A), but no filter that leaves roll to the gyro
+//! keeps 0.2° against a 0.035 rad/s or 0.0078 rad/s error with τ = 10 s. No single reading
+//! reproduces both magnitudes of Fig. 4.6, so reading A stays the default (the thesis text:
+//! "standard deviation" and a "slowly varying" process) and the presets use the Jacobian
+//! linearisation; reading C is reachable by writing its σ and μ = 10 s⁻¹ into the scenario.
 //! The process starts in its stationary distribution, `v[0] ~ N(0, σ_M²)`, so the error
 //! statistics are the same at t = 0 and at t = 1000 s.
 //!

@@ -250,6 +250,7 @@ fn non_spd_covariance_and_pitch_singularity_are_typed_errors() {
         q_gyro: 0.0,
         q_accel: 0.0,
         bias: None,
+        errors: None,
     };
     let mut p = SMatrix::<f64, 9, 9>::identity();
     p[(4, 4)] = -1e-3;

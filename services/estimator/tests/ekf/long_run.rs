@@ -135,3 +135,95 @@ fn aided_mode_bounds_the_horizontal_error_where_unaided_drifts() {
     assert!((bg[2] - 1e-3).abs() < 3e-4, "b̂_g = {bg:?}");
     assert!((ba[0] - 0.01).abs() < 5e-3, "b̂_a = {ba:?}");
 }
+
+/// The sensor errors of thesis Table 3.2 outside the IMU (read as stationary σ, τ = 1/μ =
+/// 10 s) with Table 3.1's white IMU noise: DVL 0.005 m/s white + 0.3 m/s Gauss–Markov at
+/// 5 Hz, compass 0.062 + 0.062 rad, pressure gauge 0.02 + 0.2 m, and USBL fixes σ = 1 m
+/// every 2 s.
+fn table_3_2_measurement_noise() -> (Noise, Plan) {
+    let gm = |white: f64, gm: f64| ErrorModel {
+        white_sigma: white,
+        gm_sigma: gm,
+        gm_tau_s: 10.0,
+        bias: 0.0,
+    };
+    let noise = Noise {
+        gyro: [ErrorModel::white(0.0012); 3],
+        accel: [ErrorModel::white(0.007); 3],
+        depth: gm(0.02, 0.2),
+        heading: gm(0.062, 0.062),
+        dvl: [gm(0.005, 0.3); 3],
+        fix_sigma: [1.0; 3],
+    };
+    let plan = Plan {
+        dvl_every: Some(5),
+        fix_every: Some(50),
+        ..Plan::standard()
+    };
+    (noise, plan)
+}
+
+/// Mean over the run (after 100 s) of `(e_N²/P_NN + e_E²/P_EE)/2` and the largest
+/// horizontal error after 100 s.
+fn horizontal_consistency(cfg: &EstimatorConfig, plan: &Plan, noise: &Noise) -> (f64, f64) {
+    let truth = Truth::new(Traj::standard(), SECS + 1.0, plan.h_imu());
+    let ticks = (SECS / plan.tick_s).round() as u64;
+    let (mut sum, mut n, mut max_h) = (0.0, 0_u64, 0.0_f64);
+    run(cfg, &truth, plan, noise, 11, ticks, |out, _, x| {
+        if out.t_s >= 100.0 {
+            let (en, ee) = (out.eta[0] - x[0], out.eta[1] - x[1]);
+            sum += 0.5 * (en * en / out.cov_diag[0] + ee * ee / out.cov_diag[1]);
+            n += 1;
+            max_h = max_h.max(en.hypot(ee));
+        }
+    });
+    (sum / n as f64, max_h)
+}
+
+/// With the coloured DVL, compass and depth errors as states (`aided.measurement_errors`,
+/// 20 states) the USBL-aided filter is consistent in position and bounded; the 15-state
+/// filter, which takes the same errors as white with their full stationary σ, is neither.
+///
+/// Bound, 20 states: 3.5 m after 100 s. The filter estimates the DVL error (σ 0.3 m/s,
+/// τ 10 s: a velocity random walk of PSD q = 2σ²/τ = 0.018 (m/s)²/s on the 10 s scale) from
+/// fixes of variance 1 m² every 2 s (density r = 2 m² s): the steady-state position variance
+/// √2 q^{1/4} r^{3/4} = 0.87 m², σ = 0.93 m per axis; 3.5 m is 3.8σ per axis. Consistency:
+/// the mean normalised horizontal error² is about 1 (χ²(2)/2); over one run of correlated
+/// samples we accept [0.5, 2]. Observed: 2.1 m and 0.80. The 15-state filter leaves both
+/// (observed 6.3 m and 13.9): it believes its DVL averages down like white noise and follows
+/// it between fixes.
+#[test]
+fn coloured_measurement_errors_as_states_keep_the_aided_filter_consistent() {
+    let (noise, plan) = table_3_2_measurement_noise();
+    let mut white = EstimatorConfig::thesis_aided(0.0);
+    // The 15-state filter: R = white + Gauss–Markov, σ = √(σ_G² + σ_M²).
+    white.measurement_noise = MeasurementNoise {
+        depth_sigma_m: 0.02_f64.hypot(0.2),
+        heading_sigma_rad: 0.062_f64.hypot(0.062),
+        dvl_sigma_mps: 0.005_f64.hypot(0.3),
+    };
+    let mut coloured = EstimatorConfig::thesis_aided(0.0);
+    coloured.measurement_noise = MeasurementNoise {
+        depth_sigma_m: 0.02,
+        heading_sigma_rad: 0.062,
+        dvl_sigma_mps: 0.005,
+    };
+    let gm = |s: f64| ColouredError {
+        stationary_std: s,
+        tau_s: 10.0,
+    };
+    coloured.aided.as_mut().unwrap().measurement_errors = Some(MeasurementErrorStates {
+        dvl: gm(0.3),
+        heading: gm(0.062),
+        depth: gm(0.2),
+    });
+    let (nees_c, max_c) = horizontal_consistency(&coloured, &plan, &noise);
+    let (nees_w, max_w) = horizontal_consistency(&white, &plan, &noise);
+    assert!(max_c < 3.5, "20 states: max horizontal error {max_c} m");
+    assert!(
+        (0.5..=2.0).contains(&nees_c),
+        "20 states: mean NEES/2 {nees_c}"
+    );
+    assert!(max_w > 3.5, "15 states: max horizontal error {max_w} m");
+    assert!(nees_w > 2.0, "15 states: mean NEES/2 {nees_w}");
+}

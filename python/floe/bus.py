@@ -1,0 +1,145 @@
+"""Reaching floe's bus over Zenoh: session options and the command-line arguments ``floe run``
+appends to a participant command (``--name NAME --scenario FILE --session S --join-timeout X
+--tick-timeout Y --connect EP``, see ``services/floe/src/run.rs``).
+
+A session opens as the Rust side opens it (``open_session`` in ``services/bus/src/zenoh_bus.rs``):
+peer mode on the loopback with multicast scouting off and gossip on, unless a standard Zenoh
+JSON5 config file says otherwise. Zenoh callbacks only put events on a queue.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import queue
+from dataclasses import dataclass, field
+from typing import Any
+
+import zenoh
+
+from floe.errors import ZenohError
+from floe.lockstep import SAMPLE, TOKEN
+
+__all__ = ["BusOptions", "open_session", "participant_arguments", "options_from_args", "EventQueue"]
+
+
+@dataclass
+class BusOptions:
+    """How a process reaches the bus (``BusOptions`` in ``zenoh_bus.rs``)."""
+
+    #: Session id: the second key segment; isolates concurrent runs.
+    session: str
+    #: Endpoints to connect to (normally the clock's, given by ``floe run``).
+    connect: list[str] = field(default_factory=list)
+    #: Endpoints to listen on (default: the loopback, an ephemeral port).
+    listen: list[str] = field(default_factory=list)
+    #: A standard Zenoh JSON5 config file; `listen`/`connect` then apply only when non-empty.
+    zenoh_config: str | None = None
+    #: Bound on the wait for every member before tick 0 [s].
+    join_timeout_s: float = 15.0
+    #: Bound on the wait for one tick [s] (the clock enforces it; participants use it to bound
+    #: their idle wait).
+    tick_timeout_s: float = 3.0
+    #: First retry period [ms] of a connection that is not up yet (Zenoh's default is 1000 ms,
+    #: doubling to 4000 ms); None keeps the default. An observer started before the run sets it
+    #: low so that it is connected before tick 0.
+    connect_retry_ms: int | None = None
+
+
+def open_session(opts: BusOptions) -> zenoh.Session:
+    """Opens a Zenoh session as the Rust participants do."""
+    try:
+        if opts.zenoh_config:
+            config = zenoh.Config.from_file(opts.zenoh_config)
+            if opts.listen:
+                config.insert_json5("listen/endpoints", json.dumps(list(opts.listen)))
+        else:
+            config = zenoh.Config()
+            config.insert_json5("mode", json.dumps("peer"))
+            config.insert_json5("scouting/multicast/enabled", "false")
+            config.insert_json5("scouting/gossip/enabled", "true")
+            listen = list(opts.listen) or ["tcp/127.0.0.1:0"]
+            config.insert_json5("listen/endpoints", json.dumps(listen))
+        if opts.connect:
+            config.insert_json5("connect/endpoints", json.dumps(list(opts.connect)))
+        if opts.connect_retry_ms is not None:
+            init = int(opts.connect_retry_ms)
+            retry = {"period_init_ms": init, "period_max_ms": max(init, 500), "period_increase_factor": 2}
+            config.insert_json5("connect/retry", json.dumps(retry))
+        return zenoh.open(config)
+    except zenoh.ZError as e:
+        raise ZenohError(str(e)) from None
+
+
+def _direct(fn: Any) -> Any:
+    """Runs a (queue-only) callback on Zenoh's receiving thread rather than through zenoh-python's
+    default extra Python thread (`indirect=True`), saving one thread hand-off per sample; the
+    callback does nothing but copy and enqueue, so it holds that thread only for that."""
+    try:
+        return zenoh.handlers.Callback(fn, indirect=False)
+    except (AttributeError, TypeError):  # a zenoh-python without the (unstable) option
+        return fn
+
+
+class EventQueue:
+    """The one queue every Zenoh callback of a process feeds: the callbacks copy the key and
+    payload (or token state) and return; all protocol work happens on the owning thread."""
+
+    def __init__(self) -> None:
+        self.q: queue.SimpleQueue = queue.SimpleQueue()
+
+    def sample_callback(self) -> Any:
+        put = self.q.put
+
+        def on_sample(s: Any) -> None:
+            put((SAMPLE, str(s.key_expr), s.payload.to_bytes()))
+
+        return _direct(on_sample)
+
+    def token_callback(self) -> Any:
+        put = self.q.put
+        kind_put = zenoh.SampleKind.PUT
+
+        def on_token(s: Any) -> None:
+            put((TOKEN, str(s.key_expr), s.kind == kind_put))
+
+        return _direct(on_token)
+
+    def get(self, timeout_s: float) -> tuple | None:
+        try:
+            return self.q.get(timeout=max(timeout_s, 0.0))
+        except queue.Empty:
+            return None
+
+    def get_nowait(self) -> tuple | None:
+        try:
+            return self.q.get_nowait()
+        except queue.Empty:
+            return None
+
+
+def participant_arguments(description: str | None = None) -> argparse.ArgumentParser:
+    """The arguments ``floe run`` passes to a participant command (and a few more for running one
+    by hand: ``--listen``, ``--zenoh-config``, ``--seed``)."""
+    p = argparse.ArgumentParser(description=description)
+    p.add_argument("--name", required=True, help="participant name in the roster (e.g. controller)")
+    p.add_argument("--scenario", required=True, help="the scenario file (TOML)")
+    p.add_argument("--session", required=True, help="session id (second key segment)")
+    p.add_argument("--join-timeout", type=float, default=15.0, help="join timeout [s]")
+    p.add_argument("--tick-timeout", type=float, default=3.0, help="tick timeout [s]")
+    p.add_argument("--connect", action="append", default=[], help="Zenoh endpoint to connect to")
+    p.add_argument("--listen", action="append", default=[], help="Zenoh endpoint to listen on")
+    p.add_argument("--zenoh-config", default=None, help="a Zenoh JSON5 config file")
+    p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    return p
+
+
+def options_from_args(args: argparse.Namespace) -> BusOptions:
+    return BusOptions(
+        session=args.session,
+        connect=list(args.connect),
+        listen=list(args.listen),
+        zenoh_config=args.zenoh_config,
+        join_timeout_s=args.join_timeout,
+        tick_timeout_s=args.tick_timeout,
+    )

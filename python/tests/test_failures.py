@@ -1,0 +1,101 @@
+"""A Python participant that raises, hangs or sends garbage ends the run with the same named
+errors as a Rust participant (services/bus/src/error.rs), and `floe run` plugs Python in both
+ways: a `command` it starts and an `external` process it waits for.
+
+Each run is the uhi-general mission with the Python controller, cut to 20 s (500 ticks), the
+fault at tick 100, and a 2 s tick timeout (the bound under test for a hang)."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+
+import pytest
+
+from conftest import REPO, free_port, run_floe, scenario_variant
+
+FAULT_TICK = 100
+FAULTY = REPO / "python" / "tests" / "faulty_controller.py"
+
+
+def faulty_run(floe, py_env, tmp_path, fault: str):
+    scen = scenario_variant(
+        REPO / "scenarios" / "python" / "uhi-general-python.toml",
+        tmp_path / "faulty.toml",
+        duration_s=20.0,
+        command=["python3", str(FAULTY), "--fault", f"{fault}@{FAULT_TICK}"],
+    )
+    out = tmp_path / "run"
+    r = run_floe(floe, ["run", str(scen), "--quiet", "--tick-timeout", "2", "--out", str(out)], py_env, 120)
+    report = json.loads((out / "report.json").read_text())
+    return r, report
+
+
+def test_a_raising_participant_is_named_with_its_tick(floe, py_env, tmp_path):
+    r, report = faulty_run(floe, py_env, tmp_path, "raise")
+    assert r.returncode == 1, r.stderr
+    # The participant's own line, as `floe service` prints a Rust participant's failure:
+    assert (
+        f"floe: controller: participant `controller` failed at tick {FAULT_TICK}: "
+        f"RuntimeError: injected failure at tick {FAULT_TICK}"
+    ) in r.stderr
+    # The clock's verdict: the process exited (or its liveliness went) at that tick.
+    err = report["error"]
+    assert re.search(rf"participant `controller` (exited|lost liveliness) at tick {FAULT_TICK}\b", err), err
+    assert report["outcome"].startswith("aborted: loss of contact with controller")
+    assert report["ticks"] == FAULT_TICK, "everything before the failed tick is recorded"
+
+
+def test_a_hanging_participant_ends_the_run_at_the_tick_timeout(floe, py_env, tmp_path):
+    r, report = faulty_run(floe, py_env, tmp_path, "hang")
+    assert r.returncode == 1, r.stderr
+    err = report["error"]
+    assert f"participant `controller` did not answer tick {FAULT_TICK} within 2.0 s (tick timeout)" in err, err
+    assert report["ticks"] == FAULT_TICK
+
+
+def test_garbage_from_a_participant_is_a_bad_sample_naming_it(floe, py_env, tmp_path):
+    r, report = faulty_run(floe, py_env, tmp_path, "garbage")
+    assert r.returncode == 1, r.stderr
+    err = report["error"]
+    assert re.search(r"bad sample from `controller` on topic `command` at tick \d+: (does not decode|truncated)", err), err
+    assert report["ticks"] <= FAULT_TICK
+
+
+def test_an_external_participant_that_never_comes_is_named_at_the_join_timeout(floe, py_env, tmp_path):
+    scen = tmp_path / "external.toml"
+    text = (REPO / "scenarios" / "python" / "uhi-general-python.toml").read_text()
+    scen.write_text(text.split("\n[participants.controller]\n")[0] + "\n[participants.controller]\nexternal = true\n")
+    out = tmp_path / "run"
+    r = run_floe(floe, ["run", str(scen), "--quiet", "--join-timeout", "3", "--out", str(out)], py_env, 60)
+    assert r.returncode == 1
+    err = json.loads((out / "report.json").read_text())["error"]
+    assert "join timeout after 3.0 s: missing participant(s): controller" in err, err
+
+
+def test_an_external_python_controller_joins_a_run(floe, py_env, tmp_path):
+    """`external = true`: floe starts the other services and waits; the Python controller is
+    started by hand on the same session and endpoint, and the run completes."""
+    scen = scenario_variant(REPO / "scenarios" / "python" / "uhi-general-python.toml", tmp_path / "ext.toml", duration_s=20.0)
+    text = scen.read_text().split("\n[participants.controller]\n")[0]
+    scen.write_text(text + "\n[participants.controller]\nexternal = true\n")
+    port, session, out = free_port(), "pyexternal", tmp_path / "run"
+    ctl = subprocess.Popen(
+        [sys.executable, str(REPO / "python" / "examples" / "uhi_controller.py"), "--name", "controller",
+         "--scenario", str(scen), "--session", session, "--connect", f"tcp/127.0.0.1:{port}"],
+        cwd=REPO, env=py_env, stderr=subprocess.PIPE, text=True,
+    )
+    try:
+        r = run_floe(floe, ["run", str(scen), "--quiet", "--session", session, "--listen",
+                            f"tcp/127.0.0.1:{port}", "--out", str(out)], py_env, 120)
+        code = ctl.wait(timeout=30)
+    finally:
+        if ctl.poll() is None:
+            ctl.kill()
+            ctl.wait()
+    report = json.loads((out / "report.json").read_text())
+    assert report["error"] is None, f"{report['error']}\n{r.stderr}\n{ctl.stderr.read()}"
+    assert report["ticks"] == 501 and r.returncode == 0, report["outcome"]
+    assert code == 0, "the external controller exits cleanly on the clock's Finished grant"
