@@ -91,12 +91,13 @@ pub fn preset(name: &str) -> Option<Scenario> {
     }
     let mut supervisor = SupervisorConfig::thesis();
     supervisor.radiance.l_min_w_m2_sr_nm = controller.uhi_law.radiance_threshold;
-    let mut sensors = SensorsConfig::thesis();
+    // Table 3.2 read literally (σ_M the std of the discrete driving noise, μ_M the time constant
+    // τ = 0.1 s; floe_sensors::noise, reading C) and the thesis' frozen linearisation (section
+    // 3.2.4). Under the other reading (σ_M stationary, τ = 10 s) the unmeasured roll and pitch
+    // of the 9-state filter wander by tens of degrees and the UHI cases hit the ice.
+    let mut sensors = SensorsConfig::thesis_literal();
     let mut estimator = EstimatorConfig::thesis(0.0);
-    // - The EKF linearises with the full Jacobian: with the thesis' frozen R(Θ̂), T(Θ̂)
-    //   pitch and roll are unobservable and Table 3.2's gyro Gauss–Markov error drives
-    //   pitch to the θ = ±90° singularity within about a minute.
-    estimator.linearisation = floe_estimator::Linearisation::Jacobian;
+    estimator.linearisation = floe_estimator::Linearisation::Frozen;
     if stem == "aided-ekf" {
         // USBL (not in the thesis): the transceiver hangs 5 m below the launch hole at the
         // mission start (N 225, E 50; below the 3 m level-ice draft), one fix every 2 s (a

@@ -360,9 +360,9 @@ fn a_tiny_battery_is_a_low_battery_abort() {
 }
 
 /// L_min = 150 W m⁻² sr⁻¹ nm⁻¹ is above the UHI's 100 W m⁻² sr⁻¹ nm⁻¹ saturation: the law never
-/// retreats, so from the tick s its desired altitude first saturates at a_des^min the
-/// controller flags the conflict at every tick (mode HeldAtMinimum), and the abort comes at the
-/// first tick k with (k − s)·Δt > 60 s, i.e. k = s + 1501.
+/// retreats, so while its desired altitude is saturated at a_des^min the controller flags the
+/// conflict at every tick (mode HeldAtMinimum); the abort comes at the first tick k with
+/// (k − s)·Δt > 60 s, i.e. k = s + 1501, s the first tick of that held interval.
 #[test]
 fn an_lmin_that_cannot_be_met_is_a_conflict_abort() {
     let r = run("scenarios/aborts/lmin-conflict.toml", &["--in-process"]);
@@ -373,9 +373,23 @@ fn an_lmin_that_cannot_be_met_is_a_conflict_abort() {
     );
     let k = tick_of(abort);
     let mode = r.text("controller_mode");
-    let s = mode.iter().position(|m| *m == "HeldAtMinimum").unwrap();
-    assert!(mode[s..=k].iter().all(|m| *m == "HeldAtMinimum"));
+    // The conflict timer runs from the start of the held interval that contains the abort
+    // tick (the UHI altitude noise can lift the law off a_des^min for a while before that,
+    // which restarts the timer).
+    assert_eq!(mode[k], "HeldAtMinimum");
+    let s = (0..=k)
+        .rev()
+        .take_while(|&i| mode[i] == "HeldAtMinimum")
+        .last()
+        .unwrap();
     assert_eq!(k, s + 1501);
+    assert!(
+        abort["message"]
+            .as_str()
+            .is_some_and(|m| m.contains(&format!("(since tick {s})"))),
+        "{}",
+        abort["message"]
+    );
     assert_eq!(value(abort, "limit_s"), 60.0);
     // 1e-9 s: the duration is a whole number of ticks times Δt.
     assert!((value(abort, "duration_s") - (k - s) as f64 * DT_S).abs() < 1e-9);

@@ -3,11 +3,11 @@
 //!
 //! | test | scenario | what it shows |
 //! |---|---|---|
-//! | `preview_mpc_avoids_the_collision_of_the_pid_law` | `uhi-risk-willing` vs `uhi-risk-willing-preview`, ice seed 10 | the Fig. 4.20 collision (~800 s) of the PID law does not happen with the preview MPC, and the margin |
-//! | `controller_publishes_its_mode_every_tick` | `uhi-risk-willing-preview`, seed 10 | `controller_mode` every tick, changing exactly at the `mode_change` events |
+//! | `preview_mpc_and_pid_law_keep_clear_of_the_ice` | `uhi-risk-willing` vs `uhi-risk-willing-preview`, ice seed 10 | neither collides (the thesis' Fig. 4.20 collision does not happen in floe: see the test), the preview MPC keeps a_des^min, margins printed |
+//! | `controller_publishes_its_mode_every_tick` | `uhi-risk-willing`, seed 10 | `controller_mode` every tick, changing exactly at the `mode_change` events |
 //! | `mpc_diagnostics_on_every_solve_tick` | same run | `mpc_*` columns exactly on the solve ticks (every T/Δt = 5 ticks in Survey), their values, the N = 40 horizon and the 5 Hz look-ahead samples on the bus |
 //! | `mpc_fallbacks_are_counted_in_the_report` | the preview scenario with a 1-iteration solver budget | every solve fails, is a `mpc_fallback` event and counts in `report.json` `mpc_fallbacks` |
-//! | `pitch_margin_raises_the_minimum_altitude` | `uhi-pitch-margin` | a_d ≥ a_des^min + k_θ·max(0, θ̂) at every UHI tick, with equality when held at the minimum |
+//! | `pitch_margin_raises_the_minimum_altitude` | `uhi-pitch-margin` with L_min = 150, 60 s | a_d ≥ a_des^min + k_θ·max(0, θ̂) at every UHI tick, with equality when held at the minimum |
 //! | `preview_preset_is_consistent` | `uhi-risk-willing-preview.toml` | look-ahead sensor on, its distance equal to the plant's, the horizon reaching it |
 //!
 //! Runs are serialised (one at a time on the 2-core machine); the 840 s preview run is shared by
@@ -230,62 +230,48 @@ fn preview_run() -> &'static Run {
     })
 }
 
+/// The risk-willing PID run of the comparison seed, shared by the tests that read it.
+fn pid_run() -> &'static Run {
+    static RUN: OnceLock<Run> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let d = comparison_duration();
+        run_edited("uhi-risk-willing", &[(FULL_DURATION, &d)], SEED, "pid")
+    })
+}
+
 /// Risk-willing law (Table 4.2: L_min = 50, r = 1/17.5, a_des^min = 3 m) on ice seed 10, sensors
 /// and EKF in the loop, PID pitch reference (the thesis) vs the preview MPC (N = 40, look-ahead
-/// 10 m). Observed (840 s each):
+/// 10 m), 840 s each.
 ///
-/// | run | collisions | first collision | min altitude |
-/// |---|---|---|---|
-/// | PID (`uhi-risk-willing`) | 1 | 810.54 s (abort, then the hull stays in contact) | −0.56 m |
-/// | preview MPC (`uhi-risk-willing-preview`) | 0 | — | 4.75 m |
+/// The thesis' risk-willing vehicle hits a keel at about 800 s (Fig. 4.20). In floe it does not:
+/// with Table 3.2 read literally (the thesis presets) neither the PID nor the preview run
+/// collides on this seed, or on seeds 1–11 of the PID law. An earlier reading of Table 3.2
+/// (σ_M stationary, τ = 10 s) made this seed collide at 810.54 s, but the cause was the unaided
+/// EKF's pitch error (θ̂ ≈ −0.3 rad against θ ≈ +0.2 rad at the collision), not a keel: fed the
+/// true state the PID law collided on none of seeds 1–20. On floe's generated ice (3 m level
+/// draft, keels to 10 m) eq. 3.5 meets L_min = 50 about 13 m below the ice, farther than any
+/// keel reaches down, so the law has nothing to collide with.
 ///
-/// Asserted: the PID run collides between 790 s and 830 s (the premise: if an estimator or
-/// plant change moves or removes that collision, pick another seed where the PID run collides
-/// and the preview run does not — of seeds 1–20 those were 3, 5, 6, 8, 10, 11, 12, 19 and 20);
-/// the preview MPC has no collision, no solve failure,
-/// and never comes closer to the ice than a_des^min = 3 m (the law's own floor; observed 4.75 m,
-/// so 1.75 m of margin to that floor).
-///
-/// What the numbers mean (the scan behind them, seeds 1–20 on 1000 s): the PID law collided on
-/// 11 of 20 seeds; on those 11 the preview MPC collided on 2 (seed 2: the vehicle leaves the ice
-/// map at 69 s, seed 4: at 226 s) with min altitudes of 0.9–7.0 m on the rest (seed 11: 3.46 m).
-/// The collisions are driven by the unaided EKF's pitch error (RMS ≈ 0.23 rad over a run; at the
-/// seed-10 collision θ̂ ≈ −0.3 rad while the true θ ≈ +0.2 rad: the vehicle climbs into 3 m
-/// level ice with θ_d pinned at −15°), not by a keel the law cannot follow: fed the true state,
-/// the PID law collides on none of seeds 1–20 (min altitude 2.4–7.1 m). What avoids them is the
-/// MPC's much stiffer altitude loop (the PI of eq. 2.42 gives 3° of θ_d per metre of altitude
-/// error), which rejects the pitch-estimate error through the UHI altitude: the plain MPC
-/// (N = 10, no preview) avoids the same 9 collisions (seed 10: 4.62 m), and the preview changes
-/// the margins by −1.9 m … +0.1 m (preview − plain), because θ_d sits at its −15° limit most of
-/// the time (77 % of the ticks on seed 12) and the previewed ice cannot change a saturated
-/// reference.
+/// Asserted: neither run collides; the preview MPC never fails a solve and never comes closer
+/// to the ice than a_des^min. The margins are printed.
 #[test]
-fn preview_mpc_avoids_the_collision_of_the_pid_law() {
-    let d = comparison_duration();
-    let pid = run_edited("uhi-risk-willing", &[(FULL_DURATION, &d)], SEED, "pid");
-    let first = pid.events_of("collision");
-    let t_first = first
-        .iter()
-        .filter(|e| e["source"] == "plant")
-        .map(|e| e["t_s"].as_f64().unwrap())
-        .fold(f64::INFINITY, f64::min);
-    assert!(
-        pid.collisions() >= 1 && (790.0..830.0).contains(&t_first),
-        "premise: the risk-willing PID run on seed {SEED} collides near 800 s (observed 810.54 s); \
-         got {} collisions, first at {t_first} s",
-        pid.collisions()
-    );
-    assert_eq!(pid.report["abort_reason"], "Collision");
-    assert_eq!(pid.report["mpc_fallbacks"], 0);
-
+fn preview_mpc_and_pid_law_keep_clear_of_the_ice() {
+    let pid = pid_run();
     let pv = preview_run();
+    println!(
+        "seed {SEED}, {DURATION_S} s: min altitude PID {:.2} m, preview MPC {:.2} m",
+        pid.min_altitude_m(),
+        pv.min_altitude_m()
+    );
+    assert_eq!(pid.collisions(), 0, "the PID run collided");
+    assert_eq!(pid.report["abort_reason"], "None");
     assert_eq!(pv.collisions(), 0, "preview MPC collided");
     assert!(pv.events_of("collision").is_empty());
     assert_eq!(pv.report["abort_reason"], "None");
     assert_eq!(pv.report["mpc_fallbacks"], 0);
     assert!(
         pv.min_altitude_m() >= A_MIN_RISK_WILLING_M,
-        "preview MPC min altitude {} m below a_des^min = {A_MIN_RISK_WILLING_M} m (observed 4.75 m)",
+        "preview MPC min altitude {} m below a_des^min = {A_MIN_RISK_WILLING_M} m",
         pv.min_altitude_m()
     );
 }
@@ -293,10 +279,11 @@ fn preview_mpc_avoids_the_collision_of_the_pid_law() {
 /// `controller_mode` is published every tick, always one of the four modes, and changes from one
 /// tick to the next exactly at the ticks of the controller's `mode_change` events (the first UHI
 /// sample's event is at tick 0, where the mode leaves the DepthHold of "no UHI sample yet").
-/// Observed on the preview run: 13 events, 12 changes after tick 0, Approach and Retreat only.
+/// Observed on the PID run of the comparison (seed 10, 840 s): Approach and Retreat only (the
+/// preview MPC run stays in Retreat: its altitude lags a_d, see below).
 #[test]
 fn controller_publishes_its_mode_every_tick() {
-    let r = preview_run();
+    let r = pid_run();
     let mode = r.text("controller_mode");
     assert_eq!(mode.len() as u64, r.report["ticks"].as_u64().unwrap());
     assert!(mode
@@ -429,15 +416,21 @@ fn mpc_fallbacks_are_counted_in_the_report() {
 /// `uhi-pitch-margin` (Table 4.1 with k_θ = 5.2 m/rad, section 4.5): at every tick with a UHI
 /// sample under the law, a_d ≥ a_des^min + k_θ·max(0, θ̂) with θ̂ the estimated pitch the law was
 /// given, and a_d equals that minimum whenever the mode is HeldAtMinimum (1e-9 m: the same
-/// arithmetic on the same f64s, printed round-trip). The margin binds in the run: observed 210
-/// held ticks on seed 1, 71 of them with θ̂ > 0.05 rad (a floor raised by more than 0.26 m).
-/// Seed 1 of the general case collides at ≈ 737 s with and without the margin (min altitude
-/// −0.27 m vs −0.18 m): the margin acts on the estimated pitch, and the EKF's pitch error (see
-/// the comparison above) is what drives that collision; not asserted.
+/// arithmetic on the same f64s, printed round-trip). The margin binds in the run: observed 1302
+/// held ticks of 1501, 173 of them with θ̂ > 0.05 rad (a floor raised by more than 0.26 m).
 #[test]
 fn pitch_margin_raises_the_minimum_altitude() {
-    let r = run(
-        &root().join("scenarios/thesis/uhi-pitch-margin.toml"),
+    // L_min = 150, above the UHI's saturation at 100 (as scenarios/aborts/lmin-conflict.toml):
+    // the law is held at its floor from about 8 s on; 60 s, so the supervisor's 60 s conflict
+    // limit is not reached. On the thesis' L_min = 35 the floor is never reached (eq. 3.5 gives
+    // more than 100 below 6 m of altitude), so the margin could not show.
+    let r = run_edited(
+        "uhi-pitch-margin",
+        &[
+            (FULL_DURATION, "duration_s = 60.0"),
+            ("radiance_threshold = 35.0", "radiance_threshold = 150.0"),
+            ("l_min_w_m2_sr_nm = 35.0", "l_min_w_m2_sr_nm = 150.0"),
+        ],
         1,
         "margin",
     );

@@ -3,18 +3,20 @@
 //! on what the run directory recorded — `report.json`, `timeseries.csv` and the samples of
 //! `bus.log` (the sensor frames and the estimates with their covariance diagonal).
 //!
-//! The error budget all bands below derive from (thesis Table 3.2, read as in
-//! `floe_sensors::noise`: σ_M the stationary standard deviation, μ_M = 1/τ, so τ = 10 s):
+//! The error budget all bands below derive from (thesis Table 3.2 read literally, as the thesis
+//! presets do: `floe_sensors::noise` reading C, σ_M the standard deviation of the discrete
+//! driving noise, τ = μ_M = 0.1 s, at each sensor's own sample interval):
 //!
-//! * **DVL**: Gauss–Markov σ = 0.3 m/s per body axis. The thesis filter trusts the DVL
-//!   (`R` = 0.003² of Table 3.1), so its velocity error is this process and its position error
-//!   the integral: per axis `Var = 2σ²τT (1 − (τ/T)(1 − e^{−T/τ}))` ≈ 2 · 0.09 · 10 · 1000 ·
-//!   0.99 = 1782 m², σ_p ≈ 42 m at T = 1000 s (the lawn-mower legs last ≈ 160 s ≫ τ, so the
-//!   body-to-NED rotation does not make the legs' errors cancel). The horizontal error is
-//!   Rayleigh with that σ.
-//! * **Compass**: Gauss–Markov σ = 0.062 rad plus white 0.062 rad at 25 Hz. The mean of the
-//!   Gauss–Markov part over T = 1000 s has standard deviation `σ √(2τ/T)` = 0.062 · √0.02 =
-//!   8.8 mrad = 0.50°; the white part adds 0.062/√25000 = 0.02°.
+//! * **DVL**: Gauss–Markov σ = 0.3 · 0.1 · √tanh(0.2 / 0.2) = 0.026 m/s per body axis, τ = 0.1 s,
+//!   white 0.005 m/s, at 5 Hz. The thesis filter trusts the DVL (`R` = 0.003² of Table 3.1), so
+//!   its velocity error is this process and its position error the integral: per axis
+//!   `Var ≈ 2σ²τT` = 2 · 6.9e-4 · 0.1 · 1000 = 0.14 m², σ_p ≈ 0.37 m at T = 1000 s.
+//! * **Compass**: Gauss–Markov σ = 0.062 · 0.1 · √tanh(0.2) = 2.8 mrad, τ = 0.1 s, plus white
+//!   0.062 rad at 25 Hz; its mean over the run is a fraction of a milliradian.
+//! * **Gyroscope**: σ = 0.035 · 0.1 · √tanh(0.05) = 0.78 mrad/s, τ = 0.1 s, white 1.2 mrad/s
+//!   at 100 Hz: integrated by the filter (roll and pitch are never measured), a random walk of
+//!   a few milliradians over the run, of Fig. 4.6b's order (0.2°).
+//!
 //! * **USBL** (aided preset): σ = 0.1 m + 1 % of the slant range per axis, one fix every 2 s,
 //!   the transceiver in the launch hole; 2.8 m at the far corner of the survey (270 m).
 
@@ -223,12 +225,13 @@ fn declination() -> f64 {
 /// report.json carries the drift at the last tick, t = 1000 s, and it is the horizontal error
 /// of that row of timeseries.csv.
 ///
-/// Band for the drift at 1000 s: [1 m, 170 m], the 0.03 %–99.97 % interval of the Rayleigh
-/// law with σ = 42 m per axis of the module doc (`P(r < 1) = 1 − e^{−1/3564} = 3e-4`,
-/// `P(r > 170) = e^{−170²/3564} = 3e-4`): not zero (nothing aids the filter) and not beyond
-/// the sensors' error budget. The thesis' 10 m lies inside; this seed gives ≈ 5 m. The
-/// random walk also has to leave a 10 m circle somewhere in the run: it does so with
-/// probability ≈ 1 (σ_p(100 s) is already 13 m), so `max_drift_m` > 10 m (this seed: 41 m).
+/// Band for the drift at 1000 s: [0.05 m, 20 m]: not zero (nothing aids the filter) and not
+/// beyond the sensors' error budget — the DVL's 0.37 m per axis of the module doc plus the
+/// along-track effect of a heading error of a few milliradians over 1300 m of track (a few
+/// metres). This seed gives ≈ 1.5 m, smaller than the thesis' "around 10 meters": the literal
+/// reading of Table 3.2 makes the coloured errors nearly white (τ = 0.1 s), so they average
+/// out (`floe_sensors::noise` discusses the readings). The largest drift of the run lies in
+/// the same band.
 #[test]
 fn unaided_drift_at_1000_s_is_reported_and_plausible() {
     let r = unaided();
@@ -251,13 +254,16 @@ fn unaided_drift_at_1000_s_is_reported_and_plausible() {
         h[TICKS - 1]
     );
     assert!(
-        (1.0..=170.0).contains(&final_drift),
+        (0.05..=20.0).contains(&final_drift),
         "unaided drift at 1000 s: {final_drift} m"
     );
     let max_drift = r.num("max_drift_m");
     let max_h = h.iter().cloned().fold(0.0, f64::max);
     assert!((max_drift - max_h).abs() < 1e-9, "{max_drift} vs {max_h}");
-    assert!(max_drift > 10.0, "unaided max drift {max_drift} m");
+    assert!(
+        (final_drift..=20.0).contains(&max_drift),
+        "unaided max drift {max_drift} m"
+    );
 }
 
 /// With USBL aiding (the `aided-ekf` preset) the horizontal error stays under 8 m for the
@@ -312,10 +318,11 @@ fn aided_position_covariance_matches_its_error() {
 }
 
 /// The compass measures `ψ_m = ψ − D` (Fig. 4.2's constant offset); compensated by the WMM
-/// declination `D` it has zero mean, and so has the EKF's heading error. Tolerance 1.5°: three
-/// standard deviations of the mean of the compass' Gauss–Markov error over 1000 s (0.50°,
-/// module doc); the filter's heading follows the compass, its gyro-driven part averages out
-/// over the same time.
+/// declination `D` it has zero mean, and so has the EKF's heading error. Tolerance 1.5°: far
+/// above the standard deviation of the mean of the compass error over 1000 s (white 0.062 rad
+/// over 25,000 samples and a 2.8 mrad, τ = 0.1 s Gauss–Markov part: hundredths of a degree,
+/// module doc) and far below the 10° declination it must remove; the filter's heading follows
+/// the compass, its gyro-driven part averages out over the same time.
 #[test]
 fn compensated_heading_error_has_zero_mean() {
     let d = declination();

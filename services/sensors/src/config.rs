@@ -307,6 +307,33 @@ impl SensorsConfig {
     /// * USBL (off in the thesis): transceiver at the NED origin, σ = 0.1 m + 1 % of slant
     ///   range (a compact USBL), no Markov part, every 4 s.
     /// * Look-ahead ice sensor (off): 10 m ahead, σ_G = 0.1 m, σ_M = 0.1 m, μ = 0.1 1/s, 5 Hz.
+    ///
+    /// This constructor reads the Table 3.2 Gauss–Markov columns literally (reading C of
+    /// [`crate::noise`], [`NoiseParams::table_3_2_literal`] at each sensor's own sample interval):
+    /// gyro σ = 7.8e-4 rad/s, accelerometer 1.1e-3 m/s², pressure 8.9 mm, compass 2.8 mrad,
+    /// DVL 0.026 m/s, UHI altitude 8.9 mm, all with τ = 0.1 s. The thesis presets use it.
+    /// GPS, USBL and the look-ahead sensor are not in Table 3.2 and keep the values above.
+    pub fn thesis_literal() -> Self {
+        let mut c = Self::thesis();
+        let lit = |n: NoiseParams, rate_hz: f64| {
+            NoiseParams::table_3_2_literal(
+                n.white_std,
+                n.markov_std,
+                n.markov_mu_per_s,
+                1.0 / rate_hz,
+            )
+        };
+        c.imu.gyro = lit(c.imu.gyro, c.imu.rate_hz);
+        c.imu.accel = lit(c.imu.accel, c.imu.rate_hz);
+        c.pressure.noise = lit(c.pressure.noise, c.pressure.rate_hz);
+        c.compass.noise = lit(c.compass.noise, c.compass.rate_hz);
+        c.dvl.noise = lit(c.dvl.noise, c.dvl.rate_hz);
+        c.uhi.altitude_noise = lit(c.uhi.altitude_noise, c.uhi.rate_hz);
+        c
+    }
+
+    /// The thesis sensor suite with Table 3.2 read as stationary σ_M and μ_M = 1/τ (reading A
+    /// of [`crate::noise`]): the same numbers as printed, slowly varying (τ = 10 s) errors.
     pub fn thesis() -> Self {
         Self {
             dt_s: 0.04,

@@ -65,6 +65,17 @@
 //! reproduces both magnitudes of Fig. 4.6, so reading A stays the default (the thesis text:
 //! "standard deviation" and a "slowly varying" process) and the presets use the Jacobian
 //! linearisation; reading C is reachable by writing its σ and μ = 10 s⁻¹ into the scenario.
+//!
+//! **Update (thesis presets):** the thesis presets now use reading C
+//! ([`NoiseParams::table_3_2_literal`], `SensorsConfig::thesis_literal`) with the thesis' own
+//! frozen linearisation. Reading C is the literal text of Table 3.2 (σ_M "the standard deviation
+//! of `w`", μ_M "the time constant"), and under reading A the unmeasured roll and pitch of the
+//! 9-state filter wander by tens of degrees (roll RMS 50°), which steers the UHI cases into the
+//! ice (uhi-general hit a keel at 737 s; thesis section 4.4.1 completes). With reading C every
+//! thesis case completes, roll/pitch errors are of Fig. 4.6b's order, and the drift is smaller
+//! than the thesis' (1.5 m against about 10 m at 1000 s, seed 1). `SensorsConfig::thesis`
+//! keeps reading A, the one with the slowly varying errors, for the aided filter's harder test
+//! and for anyone who wants it.
 //! The process starts in its stationary distribution, `v[0] ~ N(0, σ_M²)`, so the error
 //! statistics are the same at t = 0 and at t = 1000 s.
 //!
@@ -98,6 +109,20 @@ impl NoiseParams {
         markov_std: 0.0,
         markov_mu_per_s: 1.0,
     };
+
+    /// Table 3.2 read literally (reading C of the module doc): `sigma_m` is the standard
+    /// deviation of the discrete driving sequence `w_k` of eq. 3.1, held over the sample
+    /// interval `h_s`, and `mu_m_s` is the time constant τ in seconds. Returns the equivalent
+    /// (stationary σ, 1/τ) pair that [`GaussMarkov`] takes: `σ = σ_M τ √tanh(h / 2τ)`,
+    /// `μ = 1/τ`. The white part `sigma_g` is unchanged.
+    pub fn table_3_2_literal(sigma_g: f64, sigma_m: f64, mu_m_s: f64, h_s: f64) -> Self {
+        let tau = mu_m_s;
+        Self {
+            white_std: sigma_g,
+            markov_std: sigma_m * tau * (h_s / (2.0 * tau)).tanh().sqrt(),
+            markov_mu_per_s: 1.0 / tau,
+        }
+    }
 
     /// `σ_G`, `σ_M`, `μ_M` in Table 3.2's column order.
     pub const fn new(white_std: f64, markov_std: f64, markov_mu_per_s: f64) -> Self {
