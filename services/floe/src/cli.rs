@@ -22,8 +22,11 @@ pub struct Cli {
 pub enum Cmd {
     /// Runs a scenario: every service its own process over Zenoh (or `--in-process`).
     Run(crate::run::RunArgs),
-    /// One service process of a distributed run (started by `floe run`).
+    /// One service process of a distributed run (started by `floe run`); `floe service
+    /// recorder` is the run's read-only recorder (recording.rrd).
     Service(crate::run::ServiceArgs),
+    /// A run again from its bus.log: `--to-rrd OUT.rrd`, `--viewer [ADDR]`, `--bus`.
+    Replay(crate::replay::ReplayArgs),
     /// A Zenoh router (router mode from a JSON5 config) for services on several hosts or in
     /// containers; with `--session` it exits with that run's status when the clock is gone.
     Router(crate::router::RouterArgs),
@@ -195,6 +198,7 @@ pub fn main() -> i32 {
         Cmd::Bench(a) => crate::bench::bench(a),
         Cmd::Run(a) => crate::run::run(a),
         Cmd::Service(a) => crate::run::service(a),
+        Cmd::Replay(a) => crate::replay::replay(a),
         Cmd::Router(a) => crate::router::router(a),
         Cmd::Scenario {
             action,

@@ -113,6 +113,14 @@ impl Children {
         }
     }
 
+    /// Waits up to `grace` for the child `name` to exit (then kills it) and removes it from
+    /// the watched children; returns its exit status text, `None` when there is no such child.
+    pub fn reap_one(&mut self, name: &str, grace: Duration) -> Option<String> {
+        let i = self.procs.iter().position(|p| p.name == name)?;
+        let mut one = Children::new(vec![self.procs.remove(i)], vec![]);
+        one.reap(grace).pop().map(|(_, st)| st)
+    }
+
     /// Waits up to `grace` for every child to exit, then kills the rest (and resumes stopped
     /// ones so they can die). Returns (name, exit status text) of each.
     pub fn reap(&mut self, grace: Duration) -> Vec<(String, String)> {

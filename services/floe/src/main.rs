@@ -7,6 +7,7 @@ mod inject;
 mod launch;
 mod manoeuvre;
 mod presets;
+mod replay;
 mod router;
 mod run;
 mod scenario;

@@ -16,7 +16,7 @@ use floe_schemas::{decode, ControlOutput, MissionStatus, PlantTruth, SensorFrame
 use crate::cli::{new_session_id, BusArgs};
 use crate::launch::{free_port, spawn_command, spawn_floe, Children, Fault};
 use crate::scenario::Scenario;
-use crate::services::{self, SERVICES};
+use crate::services::{self, ViewerArgs, SERVICES};
 
 /// Options of `floe run`.
 #[derive(clap::Args, Clone, Debug)]
@@ -47,6 +47,12 @@ pub struct RunArgs {
     /// (`--zenoh-config`, `--connect` or `--listen`).
     #[arg(long, conflicts_with = "in_process")]
     pub external_all: bool,
+    /// Record nothing to Rerun (no `recording.rrd`, no recorder process): for benchmarks. The
+    /// digest is the same either way.
+    #[arg(long)]
+    pub no_recorder: bool,
+    #[command(flatten)]
+    pub viewer: ViewerArgs,
     #[command(flatten)]
     pub bus: BusArgs,
 }
@@ -66,6 +72,17 @@ pub struct ServiceArgs {
     /// the run finished.
     #[arg(long)]
     pub exit_with_mission: bool,
+    /// The run has no recorder observer (`floe run --no-recorder` passes it on): the roster
+    /// every process of a run uses must be the same.
+    #[arg(long)]
+    pub no_recorder: bool,
+    /// `floe service recorder`: the run directory to write `recording.rrd` into (default the
+    /// one `floe run` picks, runs/<scenario>-<seed>-<session>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// `floe service recorder`: live viewer options.
+    #[command(flatten)]
+    pub viewer: ViewerArgs,
     #[command(flatten)]
     pub bus: BusArgs,
 }
@@ -87,8 +104,11 @@ pub fn service(a: ServiceArgs) -> Result<i32> {
     let s = load(&a.scenario, a.seed)?;
     let base = a.scenario.parent().unwrap_or(Path::new(".")).to_path_buf();
     let session = a.bus.session.clone().context("--session is required")?;
+    if a.name == services::RECORDER {
+        return recorder_service(&a, &s, &base, &session);
+    }
     let mut part = services::build(&s, &base, &a.name)?;
-    let roster = services::roster(vec![]);
+    let roster = services::roster(services::observers(!a.no_recorder));
     let watch = if a.exit_with_mission {
         Some(crate::router::MissionWatch::start(
             &a.bus.options(&session),
@@ -116,6 +136,82 @@ pub fn service(a: ServiceArgs) -> Result<i32> {
         Err(e) => {
             eprintln!("floe: {}: {e}", a.name);
             Ok(1)
+        }
+    }
+}
+
+/// The default run directory of a scenario and session (`floe run` and `floe service
+/// recorder` agree on it).
+fn default_dir(s: &Scenario, session: &str) -> PathBuf {
+    PathBuf::from("runs").join(format!(
+        "{}-{}-{}",
+        s.scenario.name,
+        s.scenario.seed,
+        &session[..8.min(session.len())]
+    ))
+}
+
+/// The recording file of a run directory.
+pub const RECORDING: &str = "recording.rrd";
+
+/// `floe service recorder`: the read-only observer of a distributed run. It writes
+/// `recording.rrd` in the run directory (and streams to a viewer when asked); it never
+/// publishes a sample, so it cannot change the run.
+fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -> Result<i32> {
+    if a.no_recorder {
+        anyhow::bail!("floe service recorder --no-recorder: a run without a recorder has no recorder process");
+    }
+    let dir = a.out.clone().unwrap_or_else(|| default_dir(s, session));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut rec = services::open_recorder(s, base, Some(dir.join(RECORDING)), &a.viewer, session)?;
+    let roster = services::roster(services::observers(true));
+    let r = floe_recorder::run_observer(
+        &a.bus.options(session),
+        &roster,
+        services::RECORDER,
+        s.last_tick(),
+        s.dt_ns(),
+        &mut rec,
+    );
+    match &r {
+        Ok(exit) => {
+            if let Some(f) = &exit.failure {
+                rec.note(floe_schemas::Severity::Error, &format!("the run failed: {f}"));
+            }
+        }
+        Err(e) => rec.note(floe_schemas::Severity::Error, &format!("recorder: {e}")),
+    }
+    let stats = rec.finish(std::time::Duration::from_secs(10));
+    if let Some(e) = &rec.error {
+        eprintln!("floe: recorder: {e}");
+    }
+    match r {
+        Ok(_) => {
+            eprintln!(
+                "floe: recorder: {} ticks in {}",
+                stats.ticks,
+                dir.join(RECORDING).display()
+            );
+            Ok(0)
+        }
+        Err(e) => {
+            eprintln!("floe: recorder: {e}");
+            Ok(1)
+        }
+    }
+}
+
+/// The run's sinks: the run directory's files, then the recorder (if any).
+struct Sinks<'a> {
+    writer: &'a mut RunWriter,
+    recorder: Option<&'a mut floe_recorder::Recorder>,
+}
+
+impl TickSink for Sinks<'_> {
+    fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
+        self.writer.on_tick(tick, sim_time_ns, samples);
+        if let Some(r) = self.recorder.as_deref_mut() {
+            r.on_tick(tick, sim_time_ns, samples);
         }
     }
 }
@@ -385,23 +481,33 @@ pub fn run(a: RunArgs) -> Result<i32> {
         );
     }
     let session = a.bus.session.clone().unwrap_or_else(new_session_id);
-    let dir = a.out.clone().unwrap_or_else(|| {
-        PathBuf::from("runs").join(format!(
-            "{}-{}-{}",
-            s.scenario.name,
-            s.scenario.seed,
-            &session[..8.min(session.len())]
-        ))
-    });
+    let dir = a.out.clone().unwrap_or_else(|| default_dir(&s, &session));
     let mut writer = RunWriter::create(&dir, &s, !a.quiet)?;
-    let roster = services::roster(vec![]);
+    let recorder_on = !a.no_recorder;
+    let roster = services::roster(services::observers(recorder_on && !a.in_process));
+    // In-process the recorder is a sink of this process; distributed it is its own process.
+    let mut in_recorder = if recorder_on && a.in_process {
+        Some(services::open_recorder(
+            &s,
+            &base,
+            Some(dir.join(RECORDING)),
+            &a.viewer,
+            &session,
+        )?)
+    } else {
+        None
+    };
     let t0 = Instant::now();
     let result = if a.in_process {
         let mut parts: Vec<Box<dyn Participant>> = SERVICES
             .iter()
             .map(|n| services::build(&s, &base, n))
             .collect::<Result<_>>()?;
-        floe_bus::run_in_process(&roster, &mut parts, s.last_tick(), s.dt_ns(), &mut writer)
+        let mut sinks = Sinks {
+            writer: &mut writer,
+            recorder: in_recorder.as_mut(),
+        };
+        floe_bus::run_in_process(&roster, &mut parts, s.last_tick(), s.dt_ns(), &mut sinks)
     } else {
         let mut bus = a.bus.clone();
         if bus.zenoh_config.is_none() && bus.listen.is_empty() {
@@ -416,6 +522,9 @@ pub fn run(a: RunArgs) -> Result<i32> {
             let mut args = vec!["--session".to_string(), session.clone()];
             args.extend(["--join-timeout".into(), bus.join_timeout.to_string()]);
             args.extend(["--tick-timeout".into(), bus.tick_timeout.to_string()]);
+            if !recorder_on {
+                args.push("--no-recorder".into());
+            }
             if let Some(z) = &bus.zenoh_config {
                 args.extend(["--zenoh-config".into(), z.display().to_string()]);
             } else {
@@ -446,6 +555,41 @@ pub fn run(a: RunArgs) -> Result<i32> {
             .with_context(|| format!("starting {name}"))?;
             procs.push(proc);
         }
+        if recorder_on && !a.external_all {
+            let mut full = vec![
+                "service".to_string(),
+                services::RECORDER.to_string(),
+                "--scenario".into(),
+                a.scenario.display().to_string(),
+                "--session".into(),
+                session.clone(),
+                "--join-timeout".into(),
+                bus.join_timeout.to_string(),
+                "--tick-timeout".into(),
+                bus.tick_timeout.to_string(),
+                "--out".into(),
+                dir.display().to_string(),
+            ];
+            if let Some(seed) = a.seed {
+                full.extend(["--seed".into(), seed.to_string()]);
+            }
+            if let Some(z) = &bus.zenoh_config {
+                full.extend(["--zenoh-config".into(), z.display().to_string()]);
+            } else {
+                for c in &bus.listen {
+                    full.extend(["--connect".into(), c.clone()]);
+                }
+            }
+            if let Some(v) = &a.viewer.viewer {
+                full.extend(["--viewer".into(), v.clone()]);
+            }
+            if a.viewer.spawn_viewer {
+                full.push("--spawn-viewer".into());
+            }
+            procs.push(
+                spawn_floe(services::RECORDER, &full).context("starting the recorder")?,
+            );
+        }
         let faults: Vec<Fault> = a
             .kill
             .iter()
@@ -465,6 +609,9 @@ pub fn run(a: RunArgs) -> Result<i32> {
             &mut writer,
             &mut children,
         );
+        // The recorder finishes its file after the clock's last grant: it gets longer than
+        // the services to exit.
+        children.reap_one(services::RECORDER, std::time::Duration::from_secs(30));
         children.reap(std::time::Duration::from_secs(if r.is_ok() {
             5
         } else {
@@ -478,6 +625,15 @@ pub fn run(a: RunArgs) -> Result<i32> {
         Ok(s) => (s, None),
         Err((e, s)) => (s, Some(e)),
     };
+    if let Some(rec) = in_recorder.as_mut() {
+        if let Some(e) = &error {
+            rec.note(floe_schemas::Severity::Error, &format!("the run failed: {e}"));
+        }
+        rec.finish(std::time::Duration::from_secs(10));
+        if let Some(e) = &rec.error {
+            eprintln!("floe: recorder: {e}");
+        }
+    }
     // Loss of contact (a participant exited, was killed or stopped answering) is the abort cause
     // the bus layer finds: the lockstep clock cannot advance without that participant, so the
     // run ends at the tick of detection with the abort recorded (README "Aborts"). Any other

@@ -187,3 +187,84 @@ pub fn build(s: &Scenario, base: &std::path::Path, name: &str) -> Result<Box<dyn
         ),
     })
 }
+
+/// The observer name of the recorder in a run's roster (`Roster::observers`).
+pub const RECORDER: &str = floe_recorder::RECORDER;
+
+/// The observers of a run: the recorder unless `--no-recorder`.
+pub fn observers(recorder: bool) -> Vec<String> {
+    if recorder {
+        vec![RECORDER.to_string()]
+    } else {
+        vec![]
+    }
+}
+
+/// The recorder's static context (ice, waypoints, hull, reference lines) from a scenario.
+pub fn recorder_config(s: &Scenario, base: &std::path::Path) -> Result<floe_recorder::RecorderConfig> {
+    let los = &s.controller.los;
+    Ok(floe_recorder::RecorderConfig {
+        scenario: s.scenario.name.clone(),
+        dt_s: s.scenario.dt_s,
+        ice: ice_field(s, base)?,
+        start_ned_m: s.mission.start_ned_m,
+        waypoints_ne_m: los.waypoints_ne_m.clone(),
+        waypoint_depth_m: s.mission.start_ned_m[2],
+        acceptance_radius_m: los.acceptance_radius_m,
+        l_min: s.supervisor.radiance.l_min_w_m2_sr_nm,
+        hull_length_m: s.plant.hull.length_m,
+        hull_radius_m: s.plant.hull.radius_m,
+        mpc_dt_s: s.controller.mpc.dt_s,
+        declination_rad: declination(s)?,
+        accel_specific_force_g: match s.sensors.imu.accel_output {
+            floe_sensors::AccelOutput::SpecificForce => Some(s.sensors.imu.gravity_mps2),
+            floe_sensors::AccelOutput::LinearAcceleration => None,
+        },
+        // 5 m: finer than the thesis' ice features (keels tens of metres wide); the recorder
+        // coarsens it to at most MAX_MESH_SIDE nodes a side.
+        ice_mesh_spacing_m: 5.0,
+    })
+}
+
+/// Where a recording goes (`floe run`, `floe service recorder`, `floe replay`).
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct ViewerArgs {
+    /// Also stream live to a running Rerun viewer over gRPC: HOST:PORT, PORT or
+    /// rerun+http://HOST:PORT/proxy (default rerun+http://127.0.0.1:9876/proxy). Without a
+    /// viewer listening the run goes on and says so in one line.
+    #[arg(long, num_args = 0..=1, default_missing_value = "", value_name = "ADDR")]
+    pub viewer: Option<String>,
+    /// Start the Rerun viewer (`rerun` on PATH, `pip install rerun-sdk==0.36.3`) and stream to it.
+    #[arg(long)]
+    pub spawn_viewer: bool,
+}
+
+/// Opens a recorder writing `rrd` (if any) and streaming as `v` asks. Skipped viewers are
+/// printed as one note line each on stderr; nothing here fails for a missing viewer.
+pub fn open_recorder(
+    s: &Scenario,
+    base: &std::path::Path,
+    rrd: Option<std::path::PathBuf>,
+    v: &ViewerArgs,
+    recording_id: &str,
+) -> Result<floe_recorder::Recorder> {
+    let mut viewer = v.viewer.clone();
+    if v.spawn_viewer {
+        match floe_recorder::output::spawn_viewer() {
+            Ok(addr) => viewer = Some(viewer.unwrap_or(addr)),
+            Err(note) => eprintln!("floe: {note}"),
+        }
+    }
+    let opened = floe_recorder::open(&floe_recorder::Outputs {
+        rrd,
+        viewer,
+        recording_id: recording_id.to_string(),
+        name: s.scenario.name.clone(),
+    })
+    .map_err(|e| anyhow!("recorder: {e}"))?;
+    for note in &opened.notes {
+        eprintln!("floe: {note}");
+    }
+    floe_recorder::Recorder::new(opened.stream, recorder_config(s, base)?, s.dt_ns())
+        .map_err(|e| anyhow!("recorder: {e}"))
+}
