@@ -20,7 +20,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, bail, Context, Result};
 use floe_bus::{TickSample, TickSamples, TickSink};
-use floe_schemas::{encode, encoding_schema, BusSample, ClockState, Envelope, StepGrant, SCHEMA_VERSION};
+use floe_schemas::{
+    encode, encoding_schema, BusSample, ClockState, Envelope, StepGrant, SCHEMA_VERSION,
+};
 use zenoh::bytes::Encoding;
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
@@ -233,7 +235,9 @@ pub fn replay(a: ReplayArgs) -> Result<i32> {
     }
     if let Some(sp) = a.speed {
         if !(sp.is_finite() && sp >= 0.0) {
-            bail!("floe replay --speed: got {sp}, expected a factor >= 0 (0 = as fast as possible)");
+            bail!(
+                "floe replay --speed: got {sp}, expected a factor >= 0 (0 = as fast as possible)"
+            );
         }
     }
     let ticks = read_run_log(&a.run_dir)?;
@@ -286,7 +290,10 @@ pub fn replay(a: ReplayArgs) -> Result<i32> {
     }
     if let Some(r) = rec.as_mut() {
         if let Some(e) = &error {
-            r.note(floe_schemas::Severity::Error, &format!("the run failed: {e}"));
+            r.note(
+                floe_schemas::Severity::Error,
+                &format!("the run failed: {e}"),
+            );
         }
         let stats = r.finish(Duration::from_secs(10));
         if let Some(e) = &r.error {
@@ -338,7 +345,9 @@ impl BusReplay {
         let grants = session
             .declare_publisher(floe_schemas::key(&id, floe_bus::CLOCK, StepGrant::TOPIC))
             .congestion_control(CongestionControl::Block)
-            .encoding(Encoding::APPLICATION_OCTET_STREAM.with_schema(encoding_schema(StepGrant::NAME)))
+            .encoding(
+                Encoding::APPLICATION_OCTET_STREAM.with_schema(encoding_schema(StepGrant::NAME)),
+            )
             .wait()
             .map_err(zerr)?;
         let mut publishers = BTreeMap::new();
@@ -402,10 +411,7 @@ impl BusReplay {
                 reason: reason.into(),
             })?,
         };
-        self.grants
-            .put(env.to_bytes()?)
-            .wait()
-            .map_err(zerr)
+        self.grants.put(env.to_bytes()?).wait().map_err(zerr)
     }
 
     fn publish_tick(&mut self, t: &LoggedTick, dt_ns: u64) -> Result<()> {
@@ -444,7 +450,12 @@ impl BusReplay {
     }
 
     fn finish(&mut self, last: u64, dt_ns: u64) -> Result<()> {
-        self.grant(last, ClockState::Finished, "replay: last logged tick", dt_ns)?;
+        self.grant(
+            last,
+            ClockState::Finished,
+            "replay: last logged tick",
+            dt_ns,
+        )?;
         // Give the last samples time to leave before the session closes.
         std::thread::sleep(Duration::from_millis(300));
         let _ = &self.session;

@@ -159,7 +159,9 @@ pub const RECORDING: &str = "recording.rrd";
 /// publishes a sample, so it cannot change the run.
 fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -> Result<i32> {
     if a.no_recorder {
-        anyhow::bail!("floe service recorder --no-recorder: a run without a recorder has no recorder process");
+        anyhow::bail!(
+            "floe service recorder --no-recorder: a run without a recorder has no recorder process"
+        );
     }
     let dir = a.out.clone().unwrap_or_else(|| default_dir(s, session));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -176,7 +178,10 @@ fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -
     match &r {
         Ok(exit) => {
             if let Some(f) = &exit.failure {
-                rec.note(floe_schemas::Severity::Error, &format!("the run failed: {f}"));
+                rec.note(
+                    floe_schemas::Severity::Error,
+                    &format!("the run failed: {f}"),
+                );
             }
         }
         Err(e) => rec.note(floe_schemas::Severity::Error, &format!("recorder: {e}")),
@@ -586,9 +591,7 @@ pub fn run(a: RunArgs) -> Result<i32> {
             if a.viewer.spawn_viewer {
                 full.push("--spawn-viewer".into());
             }
-            procs.push(
-                spawn_floe(services::RECORDER, &full).context("starting the recorder")?,
-            );
+            procs.push(spawn_floe(services::RECORDER, &full).context("starting the recorder")?);
         }
         let faults: Vec<Fault> = a
             .kill
@@ -627,7 +630,10 @@ pub fn run(a: RunArgs) -> Result<i32> {
     };
     if let Some(rec) = in_recorder.as_mut() {
         if let Some(e) = &error {
-            rec.note(floe_schemas::Severity::Error, &format!("the run failed: {e}"));
+            rec.note(
+                floe_schemas::Severity::Error,
+                &format!("the run failed: {e}"),
+            );
         }
         rec.finish(std::time::Duration::from_secs(10));
         if let Some(e) = &rec.error {

@@ -201,7 +201,10 @@ pub fn observers(recorder: bool) -> Vec<String> {
 }
 
 /// The recorder's static context (ice, waypoints, hull, reference lines) from a scenario.
-pub fn recorder_config(s: &Scenario, base: &std::path::Path) -> Result<floe_recorder::RecorderConfig> {
+pub fn recorder_config(
+    s: &Scenario,
+    base: &std::path::Path,
+) -> Result<floe_recorder::RecorderConfig> {
     let los = &s.controller.los;
     Ok(floe_recorder::RecorderConfig {
         scenario: s.scenario.name.clone(),
