@@ -12,12 +12,19 @@ echo "== cargo test (release)"
 # services/floe/tests/compose.rs builds the FROM-scratch image (compose/build.sh) and runs the compose
 # deployment when a Docker engine answers; without one its tests print "SKIPPED … no Docker engine" and pass.
 cargo test --release --workspace --no-fail-fast
-echo "== python (venv target/py: pip install ./python pytest; pytest python/tests)"
+echo "== python (venv target/py: pip install ./python pytest rerun-sdk[datafusion]==0.36.3; pytest python/tests)"
 # The Python tests drive the release `floe` binary that cargo test built above (it builds the
 # binary for the floe crate's integration tests) and start Python participants with the venv's
 # python3.
 python3 -m venv target/py
-target/py/bin/python -m pip install --quiet --disable-pip-version-check pytest ./python
+target/py/bin/python -m pip install --quiet --disable-pip-version-check pytest 'rerun-sdk[datafusion]==0.36.3' ./python
+# The headless screenshot test (python/tests/test_recording.py) renders with Vulkan on the CPU:
+# Debian's mesa Vulkan drivers (lavapipe). Installed when missing and apt-get is usable (root).
+if [ ! -e /usr/share/vulkan/icd.d/lvp_icd.x86_64.json ] && command -v apt-get >/dev/null && [ "$(id -u)" = 0 ]; then
+    echo "== apt-get install mesa-vulkan-drivers (headless Rerun screenshots)"
+    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends mesa-vulkan-drivers libvulkan1; } >/dev/null \
+        || echo "mesa-vulkan-drivers could not be installed: the screenshot test will skip" >&2
+fi
 target/py/bin/python -m pip install --quiet --disable-pip-version-check --no-deps --force-reinstall ./python
 rc=0
 target/py/bin/python -m pytest -q -p no:cacheprovider python/tests || rc=$?
