@@ -166,6 +166,11 @@ fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -
     let dir = a.out.clone().unwrap_or_else(|| default_dir(s, session));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let mut rec = services::open_recorder(s, base, Some(dir.join(RECORDING)), &a.viewer, session)?;
+    let watch = if a.exit_with_mission {
+        Some(crate::router::MissionWatch::start(&a.bus.options(session))?)
+    } else {
+        None
+    };
     let roster = services::roster(services::observers(true));
     let r = floe_recorder::run_observer(
         &a.bus.options(session),
@@ -190,14 +195,20 @@ fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -
     if let Some(e) = &rec.error {
         eprintln!("floe: recorder: {e}");
     }
+    // Exit status as the services': 1 when the bus run failed (or, with
+    // --exit-with-mission, the mission ended aborted), else 0.
     match r {
+        Ok(exit) if exit.failure.is_some() => Ok(1),
         Ok(_) => {
             eprintln!(
                 "floe: recorder: {} ticks in {}",
                 stats.ticks,
                 dir.join(RECORDING).display()
             );
-            Ok(0)
+            match watch.as_ref().and_then(|w| w.final_phase()) {
+                Some((_, floe_schemas::MissionPhase::Abort)) => Ok(1),
+                _ => Ok(0),
+            }
         }
         Err(e) => {
             eprintln!("floe: recorder: {e}");
@@ -206,18 +217,82 @@ fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -
     }
 }
 
+/// The in-process recorder on its own thread: the clock's thread hands it each tick (a copy
+/// of the samples, a few kB) through a bounded queue, so recording overlaps the co-simulation
+/// on a second core instead of adding to every tick.
+struct RecorderThread {
+    tx: Option<std::sync::mpsc::SyncSender<(u64, u64, TickSamples)>>,
+    handle: Option<std::thread::JoinHandle<floe_recorder::Recorder>>,
+}
+
+impl RecorderThread {
+    /// Ticks queued before the clock waits for the recorder (bounds the memory).
+    const QUEUE: usize = 2048;
+
+    fn start(mut rec: floe_recorder::Recorder) -> Result<RecorderThread> {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<(u64, u64, TickSamples)>(Self::QUEUE);
+        let handle = std::thread::Builder::new()
+            .name("recorder".into())
+            .spawn(move || {
+                for (tick, ns, samples) in rx {
+                    rec.on_tick(tick, ns, &samples);
+                }
+                rec
+            })
+            .context("starting the recorder thread")?;
+        Ok(RecorderThread {
+            tx: Some(tx),
+            handle: Some(handle),
+        })
+    }
+
+    /// Waits for every queued tick, then logs `failure` (if any) and closes the recording.
+    fn finish(&mut self, failure: Option<&str>) {
+        self.tx.take();
+        let Some(h) = self.handle.take() else { return };
+        match h.join() {
+            Ok(mut rec) => {
+                if let Some(e) = failure {
+                    rec.note(
+                        floe_schemas::Severity::Error,
+                        &format!("the run failed: {e}"),
+                    );
+                }
+                rec.finish(std::time::Duration::from_secs(10));
+                if let Some(e) = &rec.error {
+                    eprintln!("floe: recorder: {e}");
+                }
+            }
+            Err(_) => {
+                eprintln!("floe: recorder: the recorder thread panicked; recording.rrd ends early")
+            }
+        }
+    }
+}
+
+impl TickSink for RecorderThread {
+    fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
+        if let Some(tx) = &self.tx {
+            if tx.send((tick, sim_time_ns, samples.clone())).is_err() {
+                // The thread is gone (it panicked): finish() reports it.
+                self.tx = None;
+            }
+        }
+    }
+}
+
 /// The run's sinks: the run directory's files, then the recorder (if any).
 struct Sinks<'a> {
     writer: &'a mut RunWriter,
-    recorder: Option<&'a mut floe_recorder::Recorder>,
+    recorder: Option<&'a mut RecorderThread>,
 }
 
 impl TickSink for Sinks<'_> {
     fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
-        self.writer.on_tick(tick, sim_time_ns, samples);
         if let Some(r) = self.recorder.as_deref_mut() {
             r.on_tick(tick, sim_time_ns, samples);
         }
+        self.writer.on_tick(tick, sim_time_ns, samples);
     }
 }
 
@@ -492,13 +567,13 @@ pub fn run(a: RunArgs) -> Result<i32> {
     let roster = services::roster(services::observers(recorder_on && !a.in_process));
     // In-process the recorder is a sink of this process; distributed it is its own process.
     let mut in_recorder = if recorder_on && a.in_process {
-        Some(services::open_recorder(
+        Some(RecorderThread::start(services::open_recorder(
             &s,
             &base,
             Some(dir.join(RECORDING)),
             &a.viewer,
             &session,
-        )?)
+        )?)?)
     } else {
         None
     };
@@ -623,23 +698,15 @@ pub fn run(a: RunArgs) -> Result<i32> {
         r
     };
     writer.flush();
-    let wall = t0.elapsed().as_secs_f64();
     let (summary, error) = match result {
         Ok(s) => (s, None),
         Err((e, s)) => (s, Some(e)),
     };
+    // The wall time includes the in-process recorder's last queued ticks and closing the file.
     if let Some(rec) = in_recorder.as_mut() {
-        if let Some(e) = &error {
-            rec.note(
-                floe_schemas::Severity::Error,
-                &format!("the run failed: {e}"),
-            );
-        }
-        rec.finish(std::time::Duration::from_secs(10));
-        if let Some(e) = &rec.error {
-            eprintln!("floe: recorder: {e}");
-        }
+        rec.finish(error.as_ref().map(|e| e.to_string()).as_deref());
     }
+    let wall = t0.elapsed().as_secs_f64();
     // Loss of contact (a participant exited, was killed or stopped answering) is the abort cause
     // the bus layer finds: the lockstep clock cannot advance without that participant, so the
     // run ends at the tick of detection with the abort recorded (README "Aborts"). Any other
