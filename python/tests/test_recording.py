@@ -305,3 +305,42 @@ def test_headless_screenshot_shows_scene_and_plots(floe, py_env, short, tmp_path
             f"{colours} colours in the 3D view (need > 150), {plot_colour:.3%} coloured plot pixels (need > 0.8 %)"
         )
     pytest.fail(f"{' '.join(cmd)}:\n" + "\n".join(problems))
+
+
+def test_replay_on_the_bus_reaches_an_observer(floe, py_env, live_runs):
+    """`floe replay RUN --bus` re-publishes every sample with the clock's token and grants: the
+    Python observer sees every tick, in order, with the logged values, and the Finished grant."""
+    from floe.bus import BusOptions
+    from floe.observer import Observer
+    from floe.rundir import load_run
+    from conftest import free_port
+
+    run = live_runs["zenoh"]
+    port = free_port()
+    p = subprocess.Popen([str(floe), "replay", str(run), "--bus", "--session", "rp-test", "--listen", f"tcp/127.0.0.1:{port}"],
+                         cwd=REPO, env=py_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        depths = []
+        with Observer(BusOptions(session="rp-test", connect=[f"tcp/127.0.0.1:{port}"])) as obs:
+            for t in obs.ticks(idle_timeout_s=20):
+                depths.append((t.tick, t["plant/truth"].eta[2]))
+            end = obs.end
+        out, err = p.communicate(timeout=60)
+    finally:
+        p.kill()
+    assert p.returncode == 0, err
+    assert end.startswith("finished"), end
+    ref = [(k, s.eta[2]) for k, s in load_run(run).samples("plant/truth")]
+    assert depths == ref
+
+
+def test_viewer_absent_is_a_note_not_a_failure(floe, py_env, live_runs, tmp_path):
+    from conftest import free_port
+
+    port = free_port()  # nothing listens there
+    r = run_floe(floe, ["replay", str(live_runs["inproc"]), "--viewer", str(port), "--speed", "0",
+                        "--to-rrd", str(tmp_path / "x.rrd")], py_env, 60)
+    assert r.returncode == 0, r.stderr
+    notes = [l for l in r.stderr.splitlines() if "--viewer" in l]
+    assert len(notes) == 1 and f"127.0.0.1:{port}" in notes[0] and "file only" in notes[0], r.stderr
+    assert (tmp_path / "x.rrd").stat().st_size > 100_000
