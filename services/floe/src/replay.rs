@@ -62,12 +62,14 @@ pub struct ReplayArgs {
 }
 
 /// One tick of the bus log.
+#[derive(Debug)]
 pub struct LoggedTick {
     pub tick: u64,
     pub samples: TickSamples,
 }
 
 /// What was read from a bus log.
+#[derive(Debug)]
 pub struct BusLog {
     pub ticks: Vec<LoggedTick>,
     /// Bytes after the last complete record (a write cut short by a crash).
@@ -460,5 +462,56 @@ impl BusReplay {
         std::thread::sleep(Duration::from_millis(300));
         let _ = &self.session;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(tick: u64, key: &str, payload: &[u8]) -> Vec<u8> {
+        let mut v = tick.to_le_bytes().to_vec();
+        for part in [key.as_bytes(), b"enc".as_slice(), payload] {
+            v.extend((part.len() as u64).to_le_bytes());
+            v.extend(part);
+        }
+        v
+    }
+
+    /// Samples are grouped per tick; a record cut short at the end (a crash mid-write) is left
+    /// out and counted; a wrong magic, a bad key or ticks out of order are errors naming the
+    /// byte offset.
+    #[test]
+    fn bus_log_parsing() {
+        let p = Path::new("run/bus.log");
+        let mut log = MAGIC.to_vec();
+        log.extend(record(0, "plant/truth", &[1, 2]));
+        log.extend(record(0, "sensors/measurements", &[3]));
+        log.extend(record(1, "plant/truth", &[4]));
+        let full = parse_bus_log(&log, p).unwrap();
+        assert_eq!(full.ticks.len(), 2);
+        assert_eq!(full.trailing_bytes, 0);
+        assert_eq!(full.ticks[0].samples.len(), 2);
+        assert_eq!(full.ticks[0].samples["plant/truth"].payload, vec![1, 2]);
+        assert_eq!(full.ticks[1].samples["plant/truth"].sender, "plant");
+        for cut in 1..record(1, "plant/truth", &[4]).len() {
+            let part = parse_bus_log(&log[..log.len() - cut], p).unwrap();
+            assert_eq!(part.ticks.len(), 1, "cut {cut}");
+            assert_eq!(
+                part.trailing_bytes,
+                record(1, "plant/truth", &[4]).len() - cut
+            );
+        }
+        let e = parse_bus_log(b"FLOEBUS2", p).unwrap_err().to_string();
+        assert!(e.contains("run/bus.log") && e.contains("FLOEBUS1"), "{e}");
+        let mut bad = MAGIC.to_vec();
+        bad.extend(record(0, "nokey", &[]));
+        let e = parse_bus_log(&bad, p).unwrap_err().to_string();
+        assert!(e.contains("byte 8") && e.contains("nokey"), "{e}");
+        let mut back = MAGIC.to_vec();
+        back.extend(record(2, "plant/truth", &[]));
+        back.extend(record(1, "plant/truth", &[]));
+        let e = parse_bus_log(&back, p).unwrap_err().to_string();
+        assert!(e.contains("tick 1 after tick 2"), "{e}");
     }
 }
