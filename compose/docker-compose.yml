@@ -1,5 +1,6 @@
 # A thesis mission across containers: a Zenoh router, the clock (`floe run --external-all`,
-# which also writes the run directory — the recorder of the run) and one container per service,
+# which writes the run directory: report, time series, events, bus log), the recorder
+# (`floe service recorder`, which adds recording.rrd to it) and one container per service,
 # every floe container in client mode against the router (client.json5, multicast off).
 #
 #   compose/build.sh                       # the image floe:latest (FROM scratch)
@@ -34,6 +35,17 @@ services:
     command: ["run", "/scenarios/${FLOE_SCENARIO:-thesis/uhi-general.toml}", "--external-all",
               "--session", "${FLOE_SESSION:-compose}", "--zenoh-config", "/etc/floe/client.json5",
               "--out", "/runs/${FLOE_RUN:-run}", "--quiet",
+              "--join-timeout", "30", "--tick-timeout", "10"]
+    volumes:
+      - "${FLOE_RUNS:-../runs}:/runs"
+
+  # The run's read-only recorder (an observer of the roster: it joins the lockstep, publishes
+  # nothing): recording.rrd in the same run directory on the volume.
+  recorder:
+    <<: *floe
+    command: ["service", "recorder", "--exit-with-mission", "--scenario", "/scenarios/${FLOE_SCENARIO:-thesis/uhi-general.toml}",
+              "--session", "${FLOE_SESSION:-compose}", "--zenoh-config", "/etc/floe/client.json5",
+              "--out", "/runs/${FLOE_RUN:-run}",
               "--join-timeout", "30", "--tick-timeout", "10"]
     volumes:
       - "${FLOE_RUNS:-../runs}:/runs"

@@ -69,7 +69,7 @@ pub struct ServiceArgs {
     /// Exit with the run's status as `floe run` does: 1 also when the bus run finished but the
     /// mission ended in phase Abort (followed on the bus; used by compose/, where every
     /// container exits with the run's status). Without it a service exits 0 once its part of
-    /// the run finished.
+    /// the run finished, and the recorder 0 once its recording is closed, even for a failed run.
     #[arg(long)]
     pub exit_with_mission: bool,
     /// The run has no recorder observer (`floe run --no-recorder` passes it on): the roster
@@ -167,6 +167,12 @@ fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let mut rec = services::open_recorder(s, base, Some(dir.join(RECORDING)), &a.viewer, session)?;
     let roster = services::roster(services::observers(true));
+    // `--exit-with-mission` (compose/): exit with the run's status like the services do.
+    let watch = if a.exit_with_mission {
+        Some(crate::router::MissionWatch::start(&a.bus.options(session))?)
+    } else {
+        None
+    };
     let r = floe_recorder::run_observer(
         &a.bus.options(session),
         &roster,
@@ -191,13 +197,26 @@ fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -
         eprintln!("floe: recorder: {e}");
     }
     match r {
-        Ok(_) => {
+        Ok(exit) => {
             eprintln!(
                 "floe: recorder: {} ticks in {}",
                 stats.ticks,
                 dir.join(RECORDING).display()
             );
-            Ok(0)
+            let Some(watch) = watch else { return Ok(0) };
+            if let Some(f) = &exit.failure {
+                eprintln!("floe: recorder: the run failed: {f}");
+                return Ok(1);
+            }
+            match watch.final_phase() {
+                Some((tick, floe_schemas::MissionPhase::Abort)) => {
+                    eprintln!(
+                        "floe: recorder: the run finished with the mission aborted (phase Abort at tick {tick})"
+                    );
+                    Ok(1)
+                }
+                _ => Ok(0),
+            }
         }
         Err(e) => {
             eprintln!("floe: recorder: {e}");

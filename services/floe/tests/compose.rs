@@ -1,13 +1,15 @@
 //! Containers (compose/): the `floe` image built FROM scratch by compose/build.sh and the
 //! compose deployment of compose/docker-compose.yml — a `floe router`, the clock
-//! (`floe run --external-all`, which writes the run directory onto a mounted volume) and one
-//! container per service, all Zenoh clients of the router.
+//! (`floe run --external-all`, which writes the run directory onto a mounted volume), the
+//! recorder (`floe service recorder`, recording.rrd in the same directory) and one container per
+//! service, all Zenoh clients of the router.
 //!
 //! - the compose run of thesis/uhi-general.toml ends like the local run of the same scenario
-//!   and seed: same digest, same outcome, every container exited with the run's status;
+//!   and seed: same digest, same outcome, every container exited with the run's status, and the
+//!   recorder recorded every tick;
 //! - `docker kill` of the controller container mid-run ends the run with an error naming the
-//!   controller; the run directory on the volume is readable up to the last complete tick; every
-//!   container exits;
+//!   controller; the run directory on the volume (report, time series, events, bus log,
+//!   recording) is readable up to the last complete tick; every container exits;
 //! - the image holds only the binary, the shared libraries `ldd` lists for it, the scenarios
 //!   and the Zenoh configs: no shell, no package manager.
 //!
@@ -23,7 +25,15 @@ const FLOE: &str = env!("CARGO_BIN_EXE_floe");
 const SCENARIO: &str = "thesis/uhi-general.toml";
 /// The image the tests build (overwritten by every test run).
 const TAG: &str = "floe:compose-test";
-const SERVICES: [&str; 5] = ["plant", "sensors", "estimator", "controller", "supervisor"];
+/// Every compose service besides the router and the clock (`run`).
+const SERVICES: [&str; 6] = [
+    "recorder",
+    "plant",
+    "sensors",
+    "estimator",
+    "controller",
+    "supervisor",
+];
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -192,6 +202,56 @@ impl Drop for Project {
     }
 }
 
+/// The recorder's recording.rrd on the volume: a Rerun file (the `RRF2` magic) holding `ticks`
+/// ticks, as the recorder container's last log line counts them ("floe: recorder: N ticks in
+/// …"). Where a `rerun` CLI is at hand (PATH, or the venv target/py of scripts/test.sh), also
+/// `rerun rrd verify`.
+fn check_recording(p: &Project, ticks: u64) {
+    let rrd = p.run_dir().join("recording.rrd");
+    let bytes = std::fs::read(&rrd).unwrap_or_else(|e| panic!("{}: {e}", rrd.display()));
+    assert!(
+        bytes.len() > 1024 && &bytes[..4] == b"RRF2",
+        "{} is no Rerun recording ({} bytes, starts {:?})",
+        rrd.display(),
+        bytes.len(),
+        &bytes[..bytes.len().min(4)]
+    );
+    let logs = out(p.compose().args(["logs", "--no-color", "recorder"]));
+    let text = String::from_utf8_lossy(&logs.stdout);
+    let recorded = text
+        .lines()
+        .filter_map(|l| l.split_once("floe: recorder: ").map(|(_, r)| r))
+        .find_map(|r| r.strip_suffix(" ticks in /runs/run/recording.rrd"))
+        .unwrap_or_else(|| panic!("the recorder logged no tick count:\n{text}"));
+    assert_eq!(
+        recorded.trim().parse::<u64>().ok(),
+        Some(ticks),
+        "the recorder recorded {recorded} ticks, the run {ticks}:\n{text}"
+    );
+    let venv = repo().join("target/py/bin/rerun");
+    let cli = if venv.is_file() {
+        Some(venv.into_os_string())
+    } else if Command::new("rerun")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+    {
+        Some("rerun".into())
+    } else {
+        None
+    };
+    match cli {
+        Some(cli) => {
+            ok(Command::new(&cli)
+                .args(["rrd", "verify"])
+                .arg(&rrd)
+                .env("RERUN_ANALYTICS", "false"));
+            println!("rerun rrd verify {}: ok", rrd.display());
+        }
+        None => println!("no rerun CLI here: recording.rrd checked by magic and tick count only"),
+    }
+}
+
 fn report(dir: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(dir.join("report.json"))
         .unwrap_or_else(|e| panic!("{}/report.json: {e}", dir.display()));
@@ -234,6 +294,7 @@ fn compose_run_of_uhi_general_has_the_local_digest() {
     );
     assert_eq!(r["outcome"], local_report["outcome"]);
     assert_eq!(r["ticks"], local_report["ticks"]);
+    check_recording(&p, r["ticks"].as_u64().unwrap());
     for (service, code) in &codes {
         // Every container exits with the run's status: 0 only for a completed mission, 1 for
         // an abort, as `floe run` locally.
@@ -275,7 +336,8 @@ fn docker_kill_of_the_controller_ends_the_run_naming_it() {
     let codes = p.wait_all(Duration::from_secs(30));
     println!("exit codes after docker kill of the controller: {codes:?}");
     for (service, code) in &codes {
-        // SIGKILL: 128 + 9. Every other container sees the failed run and exits 1.
+        // SIGKILL: 128 + 9. Every other container (the recorder too) sees the failed run and
+        // exits 1.
         let want = if service == "controller" { 137 } else { 1 };
         assert_eq!(
             *code, want,
@@ -305,6 +367,7 @@ fn docker_kill_of_the_controller_ends_the_run_naming_it() {
         "the run recorded {ticks} ticks, fewer than before the kill"
     );
     println!("the killed run recorded {ticks} ticks: {error}");
+    check_recording(&p, ticks);
     assert!(
         ticks < 25_000,
         "the run did not stop at the kill ({ticks} ticks)"
