@@ -6,7 +6,7 @@
 //!
 //! - the compose run of thesis/uhi-general.toml ends like the local run of the same scenario
 //!   and seed: same digest, same outcome, every container exited with the run's status, and the
-//!   recorder recorded every tick;
+//!   recorder recorded every tick; likewise for a mission that completes (exit 0 everywhere);
 //! - `docker kill` of the controller container mid-run ends the run with an error naming the
 //!   controller; the run directory on the volume (report, time series, events, bus log,
 //!   recording) is readable up to the last complete tick; every container exits;
@@ -110,10 +110,16 @@ struct Project {
     name: String,
     runs: PathBuf,
     session: String,
+    /// Path under scenarios/.
+    scenario: &'static str,
 }
 
 impl Project {
     fn new(tag: &str) -> Project {
+        Project::with_scenario(tag, SCENARIO)
+    }
+
+    fn with_scenario(tag: &str, scenario: &'static str) -> Project {
         let name = format!("floetest{tag}{}", std::process::id());
         let runs = std::env::temp_dir().join(format!("{name}-runs"));
         let _ = std::fs::remove_dir_all(&runs);
@@ -122,6 +128,7 @@ impl Project {
             session: name.clone(),
             name,
             runs,
+            scenario,
         }
     }
 
@@ -134,7 +141,7 @@ impl Project {
             .env("FLOE_IMAGE", TAG)
             .env("FLOE_RUNS", &self.runs)
             .env("FLOE_SESSION", &self.session)
-            .env("FLOE_SCENARIO", SCENARIO)
+            .env("FLOE_SCENARIO", self.scenario)
             .env("FLOE_UID", uid)
             .env("FLOE_GID", gid);
         c
@@ -261,22 +268,43 @@ fn report(dir: &Path) -> serde_json::Value {
 #[test]
 fn compose_run_of_uhi_general_has_the_local_digest() {
     require_docker!("compose_run_of_uhi_general_has_the_local_digest");
+    compose_run_matches_the_local_run("digest", SCENARIO);
+}
+
+/// The exit-0 side of "every container exits with the run's status": a mission that completes
+/// (the open-loop straight run, 300 s), whatever the thesis mission's outcome is.
+#[test]
+fn compose_run_of_a_completed_mission_exits_0_everywhere() {
+    require_docker!("compose_run_of_a_completed_mission_exits_0_everywhere");
+    let codes = compose_run_matches_the_local_run("done", "manoeuvres/straight-run.toml");
+    assert!(
+        codes.iter().all(|(_, c)| *c == 0),
+        "the straight run did not complete everywhere: {codes:?}"
+    );
+}
+
+/// Runs `scenario` locally (in process) and in compose; asserts the same digest, outcome and
+/// ticks, a complete recording, and every container's exit code equal to the local run's;
+/// returns the codes.
+fn compose_run_matches_the_local_run(tag: &str, scenario: &'static str) -> Vec<(String, i64)> {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     image();
     // The local reference: the same scenario and seed in one process (the in-process and the
     // Zenoh transports give the same digest: tests/backbone.rs), so the comparison is against
     // the bytes the cores produce, not against another container run.
-    let local_dir = std::env::temp_dir().join(format!("floe-compose-local-{}", std::process::id()));
+    let local_dir =
+        std::env::temp_dir().join(format!("floe-compose-local-{tag}-{}", std::process::id()));
     let local = out(Command::new(FLOE)
         .arg("run")
-        .arg(repo().join("scenarios").join(SCENARIO))
-        .args(["--in-process", "--quiet", "--out"])
+        .arg(repo().join("scenarios").join(scenario))
+        // No recording needed here (the digest is the same with or without the recorder).
+        .args(["--in-process", "--quiet", "--no-recorder", "--out"])
         .arg(&local_dir));
     let local_report = report(&local_dir);
     let _ = std::fs::remove_dir_all(&local_dir);
     let local_code = i64::from(local.status.code().expect("local run exit code"));
 
-    let p = Project::new("digest");
+    let p = Project::with_scenario(tag, scenario);
     let up = out(p.compose().args(["up", "--no-color"]));
     let codes = p.wait_all(Duration::from_secs(30));
     println!("{}", String::from_utf8_lossy(&up.stdout));
@@ -290,7 +318,7 @@ fn compose_run_of_uhi_general_has_the_local_digest() {
     assert_eq!(r["transport"], "zenoh");
     assert_eq!(
         r["digest"], local_report["digest"],
-        "compose digest differs from the local run's"
+        "{scenario}: compose digest differs from the local run's"
     );
     assert_eq!(r["outcome"], local_report["outcome"]);
     assert_eq!(r["ticks"], local_report["ticks"]);
@@ -300,9 +328,10 @@ fn compose_run_of_uhi_general_has_the_local_digest() {
         // an abort, as `floe run` locally.
         assert_eq!(
             *code, local_code,
-            "container {service} exited with {code}: {codes:?}"
+            "container {service} exited with {code}, the local run {local_code}: {codes:?}"
         );
     }
+    codes
 }
 
 #[test]
