@@ -364,7 +364,7 @@ fn tls_and_usrpwd_together_as_the_readme_configures_them() {
     let ca_pem = certs.join("ca.pem");
     // Two clients with the right CA and credentials exchange a sample through the router.
     // (The five-process lockstep chain over these TLS links lost every liveliness token
-    // mid-run in about one run in eight on this machine — not understood yet — so the positive
+    // mid-run in 3 of about 30 runs on this machine — not understood yet — so the positive
     // control here is a publish/subscribe round trip, not a chain run.)
     let right = r.client_with("tls-right", Some((USER, PASSWORD)), Some(&ca_pem));
     let sub_session =
