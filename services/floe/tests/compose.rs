@@ -1,13 +1,15 @@
 //! Containers (compose/): the `floe` image built FROM scratch by compose/build.sh and the
 //! compose deployment of compose/docker-compose.yml — a `floe router`, the clock
-//! (`floe run --external-all`, which writes the run directory onto a mounted volume) and one
-//! container per service, all Zenoh clients of the router.
+//! (`floe run --external-all`, which writes the run directory onto a mounted volume), the
+//! recorder (`floe service recorder`, recording.rrd in the same directory) and one container per
+//! service, all Zenoh clients of the router.
 //!
 //! - the compose run of thesis/uhi-general.toml ends like the local run of the same scenario
-//!   and seed: same digest, same outcome, every container exited with the run's status;
+//!   and seed: same digest, same outcome, every container exited with the run's status, and the
+//!   recorder recorded every tick; likewise for a mission that completes (exit 0 everywhere);
 //! - `docker kill` of the controller container mid-run ends the run with an error naming the
-//!   controller; the run directory on the volume is readable up to the last complete tick; every
-//!   container exits;
+//!   controller; the run directory on the volume (report, time series, events, bus log,
+//!   recording) is readable up to the last complete tick; every container exits;
 //! - the image holds only the binary, the shared libraries `ldd` lists for it, the scenarios
 //!   and the Zenoh configs: no shell, no package manager.
 //!
@@ -23,7 +25,15 @@ const FLOE: &str = env!("CARGO_BIN_EXE_floe");
 const SCENARIO: &str = "thesis/uhi-general.toml";
 /// The image the tests build (overwritten by every test run).
 const TAG: &str = "floe:compose-test";
-const SERVICES: [&str; 5] = ["plant", "sensors", "estimator", "controller", "supervisor"];
+/// Every compose service besides the router and the clock (`run`).
+const SERVICES: [&str; 6] = [
+    "recorder",
+    "plant",
+    "sensors",
+    "estimator",
+    "controller",
+    "supervisor",
+];
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -100,10 +110,16 @@ struct Project {
     name: String,
     runs: PathBuf,
     session: String,
+    /// Path under scenarios/.
+    scenario: &'static str,
 }
 
 impl Project {
     fn new(tag: &str) -> Project {
+        Project::with_scenario(tag, SCENARIO)
+    }
+
+    fn with_scenario(tag: &str, scenario: &'static str) -> Project {
         let name = format!("floetest{tag}{}", std::process::id());
         let runs = std::env::temp_dir().join(format!("{name}-runs"));
         let _ = std::fs::remove_dir_all(&runs);
@@ -112,6 +128,7 @@ impl Project {
             session: name.clone(),
             name,
             runs,
+            scenario,
         }
     }
 
@@ -124,7 +141,7 @@ impl Project {
             .env("FLOE_IMAGE", TAG)
             .env("FLOE_RUNS", &self.runs)
             .env("FLOE_SESSION", &self.session)
-            .env("FLOE_SCENARIO", SCENARIO)
+            .env("FLOE_SCENARIO", self.scenario)
             .env("FLOE_UID", uid)
             .env("FLOE_GID", gid);
         c
@@ -192,6 +209,56 @@ impl Drop for Project {
     }
 }
 
+/// The recorder's recording.rrd on the volume: a Rerun file (the `RRF2` magic) holding `ticks`
+/// ticks, as the recorder container's last log line counts them ("floe: recorder: N ticks in
+/// …"). Where a `rerun` CLI is at hand (PATH, or the venv target/py of scripts/test.sh), also
+/// `rerun rrd verify`.
+fn check_recording(p: &Project, ticks: u64) {
+    let rrd = p.run_dir().join("recording.rrd");
+    let bytes = std::fs::read(&rrd).unwrap_or_else(|e| panic!("{}: {e}", rrd.display()));
+    assert!(
+        bytes.len() > 1024 && &bytes[..4] == b"RRF2",
+        "{} is no Rerun recording ({} bytes, starts {:?})",
+        rrd.display(),
+        bytes.len(),
+        &bytes[..bytes.len().min(4)]
+    );
+    let logs = out(p.compose().args(["logs", "--no-color", "recorder"]));
+    let text = String::from_utf8_lossy(&logs.stdout);
+    let recorded = text
+        .lines()
+        .filter_map(|l| l.split_once("floe: recorder: ").map(|(_, r)| r))
+        .find_map(|r| r.strip_suffix(" ticks in /runs/run/recording.rrd"))
+        .unwrap_or_else(|| panic!("the recorder logged no tick count:\n{text}"));
+    assert_eq!(
+        recorded.trim().parse::<u64>().ok(),
+        Some(ticks),
+        "the recorder recorded {recorded} ticks, the run {ticks}:\n{text}"
+    );
+    let venv = repo().join("target/py/bin/rerun");
+    let cli = if venv.is_file() {
+        Some(venv.into_os_string())
+    } else if Command::new("rerun")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+    {
+        Some("rerun".into())
+    } else {
+        None
+    };
+    match cli {
+        Some(cli) => {
+            ok(Command::new(&cli)
+                .args(["rrd", "verify"])
+                .arg(&rrd)
+                .env("RERUN_ANALYTICS", "false"));
+            println!("rerun rrd verify {}: ok", rrd.display());
+        }
+        None => println!("no rerun CLI here: recording.rrd checked by magic and tick count only"),
+    }
+}
+
 fn report(dir: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(dir.join("report.json"))
         .unwrap_or_else(|e| panic!("{}/report.json: {e}", dir.display()));
@@ -201,22 +268,43 @@ fn report(dir: &Path) -> serde_json::Value {
 #[test]
 fn compose_run_of_uhi_general_has_the_local_digest() {
     require_docker!("compose_run_of_uhi_general_has_the_local_digest");
+    compose_run_matches_the_local_run("digest", SCENARIO);
+}
+
+/// The exit-0 side of "every container exits with the run's status": a mission that completes
+/// (the open-loop straight run, 300 s), whatever the thesis mission's outcome is.
+#[test]
+fn compose_run_of_a_completed_mission_exits_0_everywhere() {
+    require_docker!("compose_run_of_a_completed_mission_exits_0_everywhere");
+    let codes = compose_run_matches_the_local_run("done", "manoeuvres/straight-run.toml");
+    assert!(
+        codes.iter().all(|(_, c)| *c == 0),
+        "the straight run did not complete everywhere: {codes:?}"
+    );
+}
+
+/// Runs `scenario` locally (in process) and in compose; asserts the same digest, outcome and
+/// ticks, a complete recording, and every container's exit code equal to the local run's;
+/// returns the codes.
+fn compose_run_matches_the_local_run(tag: &str, scenario: &'static str) -> Vec<(String, i64)> {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     image();
     // The local reference: the same scenario and seed in one process (the in-process and the
     // Zenoh transports give the same digest: tests/backbone.rs), so the comparison is against
     // the bytes the cores produce, not against another container run.
-    let local_dir = std::env::temp_dir().join(format!("floe-compose-local-{}", std::process::id()));
+    let local_dir =
+        std::env::temp_dir().join(format!("floe-compose-local-{tag}-{}", std::process::id()));
     let local = out(Command::new(FLOE)
         .arg("run")
-        .arg(repo().join("scenarios").join(SCENARIO))
-        .args(["--in-process", "--quiet", "--out"])
+        .arg(repo().join("scenarios").join(scenario))
+        // No recording needed here (the digest is the same with or without the recorder).
+        .args(["--in-process", "--quiet", "--no-recorder", "--out"])
         .arg(&local_dir));
     let local_report = report(&local_dir);
     let _ = std::fs::remove_dir_all(&local_dir);
     let local_code = i64::from(local.status.code().expect("local run exit code"));
 
-    let p = Project::new("digest");
+    let p = Project::with_scenario(tag, scenario);
     let up = out(p.compose().args(["up", "--no-color"]));
     let codes = p.wait_all(Duration::from_secs(30));
     println!("{}", String::from_utf8_lossy(&up.stdout));
@@ -230,18 +318,20 @@ fn compose_run_of_uhi_general_has_the_local_digest() {
     assert_eq!(r["transport"], "zenoh");
     assert_eq!(
         r["digest"], local_report["digest"],
-        "compose digest differs from the local run's"
+        "{scenario}: compose digest differs from the local run's"
     );
     assert_eq!(r["outcome"], local_report["outcome"]);
     assert_eq!(r["ticks"], local_report["ticks"]);
+    check_recording(&p, r["ticks"].as_u64().unwrap());
     for (service, code) in &codes {
         // Every container exits with the run's status: 0 only for a completed mission, 1 for
         // an abort, as `floe run` locally.
         assert_eq!(
             *code, local_code,
-            "container {service} exited with {code}: {codes:?}"
+            "container {service} exited with {code}, the local run {local_code}: {codes:?}"
         );
     }
+    codes
 }
 
 #[test]
@@ -275,7 +365,8 @@ fn docker_kill_of_the_controller_ends_the_run_naming_it() {
     let codes = p.wait_all(Duration::from_secs(30));
     println!("exit codes after docker kill of the controller: {codes:?}");
     for (service, code) in &codes {
-        // SIGKILL: 128 + 9. Every other container sees the failed run and exits 1.
+        // SIGKILL: 128 + 9. Every other container (the recorder too) sees the failed run and
+        // exits 1.
         let want = if service == "controller" { 137 } else { 1 };
         assert_eq!(
             *code, want,
@@ -305,6 +396,7 @@ fn docker_kill_of_the_controller_ends_the_run_naming_it() {
         "the run recorded {ticks} ticks, fewer than before the kill"
     );
     println!("the killed run recorded {ticks} ticks: {error}");
+    check_recording(&p, ticks);
     assert!(
         ticks < 25_000,
         "the run did not stop at the kill ({ticks} ticks)"
