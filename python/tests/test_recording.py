@@ -19,7 +19,7 @@ from __future__ import annotations
 import csv
 import math
 import os
-import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -58,6 +58,20 @@ def rerun_env(tmp: Path) -> dict[str, str]:
     xdg.mkdir(mode=0o700, exist_ok=True)
     env.setdefault("XDG_RUNTIME_DIR", str(xdg))
     return env
+
+
+def run_group(cmd: list[str], env: dict[str, str], timeout_s: float) -> subprocess.CompletedProcess:
+    """Runs `cmd` in its own process group and kills the whole group on timeout: the `rerun`
+    entry point is a Python script that starts the viewer binary as a child, which a plain
+    `subprocess.run(timeout=…)` would leave running."""
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    try:
+        out, err = p.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        p.communicate()
+        raise
+    return subprocess.CompletedProcess(cmd, p.returncode, out, err)
 
 
 def store(path: Path):
@@ -120,7 +134,7 @@ def texts(st, entity: str = "/events") -> list[tuple[int, str]]:
 
 
 def verify(rrd: Path, tmp: Path) -> None:
-    r = subprocess.run([str(rerun_cli()), "rrd", "verify", str(rrd)], capture_output=True, text=True, env=rerun_env(tmp), timeout=300)
+    r = run_group([str(rerun_cli()), "rrd", "verify", str(rrd)], rerun_env(tmp), 300)
     assert r.returncode == 0, f"rerun rrd verify {rrd}:\n{r.stdout}\n{r.stderr}"
 
 
@@ -290,7 +304,7 @@ def test_headless_screenshot_shows_scene_and_plots(floe, py_env, short, tmp_path
     for attempt in range(2):
         png.unlink(missing_ok=True)
         try:
-            p = subprocess.run(cmd, capture_output=True, text=True, env=rerun_env(tmp_path), timeout=240)
+            p = run_group(cmd, rerun_env(tmp_path), 120)
         except subprocess.TimeoutExpired as e:
             problems.append(f"attempt {attempt + 1}: timed out after {e.timeout} s")
             continue
