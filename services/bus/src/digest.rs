@@ -23,7 +23,22 @@ impl RunDigest {
 
     /// Absorbs one complete tick; `samples` maps `participant/topic` to (flags, payload).
     pub fn absorb_tick(&mut self, tick: u64, samples: &BTreeMap<String, (u32, Vec<u8>)>) {
-        for (key, (flags, payload)) in samples {
+        self.absorb_tick_iter(
+            tick,
+            samples
+                .iter()
+                .map(|(k, (f, p))| (k.as_str(), *f, p.as_slice())),
+        );
+    }
+
+    /// Absorbs one complete tick from (key, flags, payload) in ascending key order — the same
+    /// bytes as [`RunDigest::absorb_tick`], without building a map (the clock's hot path).
+    pub fn absorb_tick_iter<'a>(
+        &mut self,
+        tick: u64,
+        samples: impl IntoIterator<Item = (&'a str, u32, &'a [u8])>,
+    ) {
+        for (key, flags, payload) in samples {
             self.hasher.update(tick.to_le_bytes());
             self.hasher.update((key.len() as u64).to_le_bytes());
             self.hasher.update(key.as_bytes());

@@ -21,7 +21,8 @@ pub enum Offer {
 /// Samples a participant has received, keyed by sender, topic and tick.
 #[derive(Debug, Default)]
 pub struct SampleStore {
-    by_input: BTreeMap<(String, String), BTreeMap<u64, Vec<u8>>>,
+    /// sender → topic → tick → payload (nested so a lookup borrows `&str`, no allocation).
+    by_input: BTreeMap<String, BTreeMap<String, BTreeMap<u64, Vec<u8>>>>,
     /// Ticks below this have been consumed and pruned.
     floor: u64,
 }
@@ -42,10 +43,14 @@ impl SampleStore {
         if tick < self.floor {
             return Ok(Offer::Stale);
         }
-        let slot = self
-            .by_input
-            .entry((sender.to_string(), topic.to_string()))
-            .or_default();
+        if !self.by_input.contains_key(sender) {
+            self.by_input.insert(sender.to_string(), BTreeMap::new());
+        }
+        let by_topic = self.by_input.get_mut(sender).expect("inserted above");
+        if !by_topic.contains_key(topic) {
+            by_topic.insert(topic.to_string(), BTreeMap::new());
+        }
+        let slot = by_topic.get_mut(topic).expect("inserted above");
         match slot.get(&tick) {
             Some(existing) if existing == payload => Ok(Offer::Duplicate),
             Some(_) => Err(BusError::Conflict {
@@ -75,7 +80,8 @@ impl SampleStore {
                 Some(t) => {
                     let v = self
                         .by_input
-                        .get(&(i.from.clone(), i.topic.clone()))
+                        .get(i.from.as_str())
+                        .and_then(|m| m.get(i.topic.as_str()))
                         .and_then(|m| m.get(&t))?;
                     out.push(Some(v.as_slice()));
                 }
@@ -87,10 +93,15 @@ impl SampleStore {
     /// Drops samples no longer needed once tick `k` is done (keeps the latest of each input,
     /// which a slower-rate or delayed edge may still read).
     pub fn prune_before(&mut self, k: u64) {
-        for m in self.by_input.values_mut() {
+        for m in self.by_input.values_mut().flat_map(|t| t.values_mut()) {
             let keep_from = m.range(..=k).next_back().map(|(t, _)| *t).unwrap_or(0);
-            let newer = m.split_off(&keep_from);
-            *m = newer;
+            // Drop everything older than the latest sample at or before k, in place.
+            while let Some(entry) = m.first_entry() {
+                if *entry.key() >= keep_from {
+                    break;
+                }
+                entry.remove();
+            }
         }
         self.floor = self.floor.max(k);
     }
@@ -238,11 +249,12 @@ impl TickCollector {
         while !self.finished() && self.missing(roster).is_empty() {
             let tick = self.next;
             let samples = self.pending.remove(&tick).unwrap_or_default();
-            let for_digest: BTreeMap<String, (u32, Vec<u8>)> = samples
-                .iter()
-                .map(|(k, s)| (k.clone(), (s.flags, s.payload.clone())))
-                .collect();
-            self.digest.absorb_tick(tick, &for_digest);
+            self.digest.absorb_tick_iter(
+                tick,
+                samples
+                    .iter()
+                    .map(|(k, s)| (k.as_str(), s.flags, s.payload.as_slice())),
+            );
             sink.on_tick(tick, tick * self.dt_ns, &samples);
             if samples.values().any(|s| s.flags & FLAG_END_OF_RUN != 0) && tick < self.final_tick {
                 self.final_tick = tick;

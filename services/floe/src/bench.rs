@@ -4,7 +4,25 @@
 //! same payload size as the chain's samples, blocking receive, congestion control Block,
 //! express) and the per-tick cost of the five-participant test chain over Zenoh, then
 //! tick cost ÷ (hops per tick × one-way hop).
+//!
+//! `floe bench` (the suite, [`suite`]): everything issue 10 asks for, in one run, printed as a
+//! table and written as JSON (`runs/bench.json` unless `--json`):
+//! 1. the thesis missions `uhi-general` (PID) and `uhi-mpc`, each run distributed (`floe run`:
+//!    five service processes over Zenoh) and in-process (`floe run --in-process`) as child
+//!    processes, their real-time factors from report.json, and their digests compared;
+//! 2. the raw Zenoh one-way hop between two processes with the mean sample size of the mission,
+//!    and the distributed mission's per-tick cost ÷ (hops per tick × hop);
+//! 3. the services' step costs measured inside an in-process mission (each participant's
+//!    `step` timed: the core plus its input decoding and output encoding, as a run pays it):
+//!    plant steps/s and real-time factor, sensors and estimator (EKF) steps/s; the controller's
+//!    step on the ticks where the MPC solves (p50, p99) in `uhi-mpc`;
+//! 4. `floe sweep` of `--sweep-seeds` seeds of `uhi-risk-willing` with one and with two jobs;
+//! 5. the peak resident memory (VmHWM at exit) of each service process and of the clock in the
+//!    distributed `uhi-general` run;
+//! 6. the real-time factor with and without the Rerun recorder (`n/a` until `floe run` has a
+//!    recorder to switch off).
 
+use std::path::PathBuf;
 use std::sync::mpsc::channel;
 use std::time::{Duration, Instant};
 
@@ -148,11 +166,13 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
             .context("echo needs an endpoint")?;
         return echo(session, &connect);
     }
-    anyhow::ensure!(
-        a.what == "bus",
-        "floe bench {}: only `bus` is available",
-        a.what
-    );
+    match a.what.as_deref() {
+        None | Some("all") => return suite(&a),
+        Some("bus") => {}
+        Some(other) => {
+            anyhow::bail!("floe bench {other}: expected nothing or `all` (the suite), or `bus`")
+        }
+    }
     // Size the chain's samples like the payload under test.
     let pad = a.payload.saturating_sub(64);
     let envelope_bytes = {
@@ -226,4 +246,384 @@ fn num_cpus() -> usize {
     std::thread::available_parallelism()
         .map(|n| n.get())
         .unwrap_or(1)
+}
+
+type StepTimes = std::sync::Arc<std::sync::Mutex<Vec<(u64, f64)>>>;
+
+/// A participant wrapper that records (tick, seconds) of every `step`.
+struct Timed {
+    inner: Box<dyn floe_bus::Participant>,
+    times: StepTimes,
+}
+
+impl floe_bus::Participant for Timed {
+    fn step(
+        &mut self,
+        tick: u64,
+        sim_time_ns: u64,
+        inputs: &floe_bus::Inputs<'_>,
+    ) -> Result<Vec<floe_bus::Output>, floe_bus::StepError> {
+        let t = Instant::now();
+        let out = self.inner.step(tick, sim_time_ns, inputs);
+        let dt = t.elapsed().as_secs_f64();
+        self.times.lock().expect("step times").push((tick, dt));
+        out
+    }
+}
+
+/// Mean payload bytes per sample (a sink).
+#[derive(Default)]
+struct SizeSink {
+    bytes: u64,
+    samples: u64,
+}
+
+impl floe_bus::TickSink for SizeSink {
+    fn on_tick(&mut self, _: u64, _: u64, samples: &floe_bus::TickSamples) {
+        for s in samples.values() {
+            self.bytes += s.payload.len() as u64;
+            self.samples += 1;
+        }
+    }
+}
+
+/// What one timed in-process mission measured.
+struct TimedMission {
+    /// (tick, step seconds) of every service, in roster order.
+    times: Vec<Vec<(u64, f64)>>,
+    /// Mean payload of a sample [B].
+    mean_bytes: f64,
+    dt_s: f64,
+    /// MPC solve period in ticks.
+    mpc_every: u64,
+}
+
+/// Times every service's step in an in-process run of `path`.
+fn timed_mission(path: &std::path::Path) -> anyhow::Result<TimedMission> {
+    let s = crate::scenario::Scenario::load(path).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let base = path.parent().unwrap_or(std::path::Path::new("."));
+    let mut parts: Vec<Box<dyn floe_bus::Participant>> = Vec::new();
+    let mut handles: Vec<StepTimes> = Vec::new();
+    for p in crate::run::build_all(&s, base)? {
+        let times: StepTimes = Default::default();
+        times
+            .lock()
+            .expect("step times")
+            .reserve(s.last_tick() as usize + 1);
+        handles.push(times.clone());
+        parts.push(Box::new(Timed { inner: p, times }));
+    }
+    let mut sink = SizeSink::default();
+    let roster = crate::services::roster(vec![]);
+    floe_bus::run_in_process(&roster, &mut parts, s.last_tick(), s.dt_ns(), &mut sink)
+        .map_err(|(e, _)| anyhow::anyhow!("{}: {e}", path.display()))?;
+    drop(parts);
+    Ok(TimedMission {
+        times: handles
+            .into_iter()
+            .map(|h| std::mem::take(&mut *h.lock().expect("step times")))
+            .collect(),
+        mean_bytes: sink.bytes as f64 / sink.samples.max(1) as f64,
+        dt_s: s.scenario.dt_s,
+        mpc_every: (s.controller.mpc.dt_s / s.scenario.dt_s).round().max(1.0) as u64,
+    })
+}
+
+/// What `floe run` reported (report.json) and the run's wall time.
+struct MissionRun {
+    rtf: f64,
+    wall_s: f64,
+    ticks: u64,
+    digest: String,
+    outcome: String,
+}
+
+/// Runs `floe run SCENARIO` as a child process (distributed, or `--in-process`).
+fn floe_run(
+    scenario: &std::path::Path,
+    in_process: bool,
+    out: &std::path::Path,
+    rss_dir: Option<&std::path::Path>,
+) -> anyhow::Result<MissionRun> {
+    let exe = std::env::current_exe().context("locating the floe binary")?;
+    let mut cmd = std::process::Command::new(exe);
+    cmd.arg("run")
+        .arg(scenario)
+        .arg("--quiet")
+        .arg("--out")
+        .arg(out);
+    if in_process {
+        cmd.arg("--in-process");
+    }
+    if let Some(d) = rss_dir {
+        std::fs::create_dir_all(d)?;
+        cmd.env(crate::run::PEAK_RSS_DIR_ENV, d);
+    }
+    let status = cmd
+        .stdout(std::process::Stdio::null())
+        .status()
+        .with_context(|| format!("floe run {}", scenario.display()))?;
+    let report: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("report.json"))
+            .with_context(|| format!("{}/report.json", out.display()))?,
+    )?;
+    anyhow::ensure!(
+        status.success(),
+        "floe run {}{} did not complete: {}",
+        scenario.display(),
+        if in_process { " --in-process" } else { "" },
+        report["outcome"]
+    );
+    Ok(MissionRun {
+        rtf: report["real_time_factor"].as_f64().unwrap_or(f64::NAN),
+        wall_s: report["wall_time_s"].as_f64().unwrap_or(f64::NAN),
+        ticks: report["ticks"].as_u64().unwrap_or(0),
+        digest: report["digest"].as_str().unwrap_or("").to_string(),
+        outcome: report["outcome"].as_str().unwrap_or("").to_string(),
+    })
+}
+
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    crate::sweep::percentile(v, q)
+}
+
+/// `floe bench`: the whole suite (see the module doc).
+pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
+    let out = &a.out;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let scen = |stem: &str| a.scenarios.join(format!("{stem}.toml"));
+    let cpu_model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|c| {
+            c.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, m)| m.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown".into());
+    let load = || {
+        std::fs::read_to_string("/proc/loadavg")
+            .map(|l| l.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+            .unwrap_or_default()
+    };
+    let load_before = load();
+    eprintln!(
+        "floe bench: {} cores, {cpu_model}, load {load_before}",
+        num_cpus()
+    );
+
+    // 3. Cores, timed inside in-process missions (also gives the mean sample size).
+    eprintln!("floe bench: timing the services in-process (uhi-general, uhi-mpc)");
+    let general = timed_mission(&scen("uhi-general"))?;
+    let mpc = timed_mission(&scen("uhi-mpc"))?;
+    let steps_per_s = |m: &TimedMission, i: usize| {
+        let total: f64 = m.times[i].iter().map(|(_, t)| t).sum();
+        m.times[i].len() as f64 / total.max(1e-12)
+    };
+    let plant_sps = steps_per_s(&general, 0);
+    let sensors_sps = steps_per_s(&general, 1);
+    let ekf_sps = steps_per_s(&general, 2);
+    let controller_pid_sps = steps_per_s(&general, 3);
+    let supervisor_sps = steps_per_s(&general, 4);
+    let mut mpc_ticks: Vec<f64> = mpc.times[3]
+        .iter()
+        .filter(|(k, _)| k.is_multiple_of(mpc.mpc_every))
+        .map(|(_, t)| *t)
+        .collect();
+    let mpc_p50 = quantile(&mut mpc_ticks, 0.5);
+    let mpc_p99 = quantile(&mut mpc_ticks, 0.99);
+
+    // 1. Missions, distributed and in-process, as `floe run` runs them.
+    let mut missions = vec![];
+    let rss_dir = out.join("peak-rss");
+    let _ = std::fs::remove_dir_all(&rss_dir);
+    for stem in ["uhi-general", "uhi-mpc"] {
+        eprintln!("floe bench: floe run {stem} (distributed, then in-process)");
+        let dist = floe_run(
+            &scen(stem),
+            false,
+            &out.join(format!("{stem}-zenoh")),
+            (stem == "uhi-general").then_some(rss_dir.as_path()),
+        )?;
+        let inproc = floe_run(&scen(stem), true, &out.join(format!("{stem}-inproc")), None)?;
+        missions.push((stem, dist, inproc));
+    }
+
+    // 2. The bus floor with the mission's sample size.
+    let payload = general.mean_bytes.round() as usize + 64;
+    eprintln!("floe bench: raw Zenoh hop ({payload} B)");
+    let (hop_med, hop_p99) = ping_pong(a.pings, payload)?;
+    let hops = crate::services::roster(vec![]).critical_hops();
+
+    // 4. Sweep scaling.
+    let sweep_args = |jobs: usize| crate::sweep::SweepArgs {
+        scenario: scen("uhi-risk-willing"),
+        seeds: a.sweep_seeds,
+        seed0: None,
+        jobs: Some(jobs),
+        grid: vec![],
+        duration: a.sweep_duration,
+        out: Some(out.join(format!("sweep-jobs{jobs}"))),
+        quiet: true,
+    };
+    eprintln!(
+        "floe bench: floe sweep uhi-risk-willing, {} seeds, --jobs 1 then 2",
+        a.sweep_seeds
+    );
+    let sweep1 = crate::sweep::sweep(&sweep_args(1))?;
+    let sweep2 = crate::sweep::sweep(&sweep_args(2))?;
+    let speedup = sweep1.wall_s / sweep2.wall_s.max(1e-9);
+
+    // 5. Memory.
+    let mut rss: Vec<(String, u64)> = vec![];
+    for name in crate::services::SERVICES.iter().chain(["clock"].iter()) {
+        let kb = std::fs::read_to_string(rss_dir.join(format!("{name}.vmhwm_kb")))
+            .ok()
+            .and_then(|t| t.trim().parse().ok())
+            .with_context(|| format!("{name} wrote no peak RSS to {}", rss_dir.display()))?;
+        rss.push((name.to_string(), kb));
+    }
+    let load_after = load();
+
+    // The table.
+    let mut t = String::new();
+    let mut line = |l: String| {
+        println!("{l}");
+        t.push_str(&l);
+        t.push('\n');
+    };
+    line(format!(
+        "floe bench — {} cores, {cpu_model}, load {load_before} (before) / {load_after} (after)",
+        num_cpus()
+    ));
+    line("| measurement | value | target | met |".into());
+    line("|---|---|---|---|".into());
+    let yes = |ok: bool| if ok { "yes" } else { "**no**" };
+    for (stem, dist, inproc) in &missions {
+        let target_in = if *stem == "uhi-mpc" { 2000.0 } else { 10_000.0 };
+        line(format!(
+            "| {stem} 1000 s, distributed (5 processes over Zenoh) | {:.0}× real time ({:.2} s) | ≥ 200× | {} |",
+            dist.rtf,
+            dist.wall_s,
+            yes(dist.rtf >= 200.0)
+        ));
+        line(format!(
+            "| {stem} 1000 s, in-process | {:.0}× real time ({:.2} s) | ≥ {target_in:.0}× | {} |",
+            inproc.rtf,
+            inproc.wall_s,
+            yes(inproc.rtf >= target_in)
+        ));
+        line(format!(
+            "| {stem} digests distributed = in-process | {} | equal | {} |",
+            if dist.digest == inproc.digest {
+                "equal"
+            } else {
+                "DIFFERENT"
+            },
+            yes(dist.digest == inproc.digest)
+        ));
+    }
+    line(format!(
+        "| raw Zenoh one-way hop, {payload} B, two processes | median {:.1} µs, p99 {:.1} µs | — | — |",
+        hop_med * 1e6,
+        hop_p99 * 1e6
+    ));
+    let mut ratios = vec![];
+    for (stem, dist, _) in &missions {
+        let tick_s = dist.wall_s / dist.ticks.max(1) as f64;
+        let ratio = tick_s / (hops as f64 * hop_med);
+        ratios.push((stem.to_string(), tick_s, ratio));
+        line(format!(
+            "| {stem} per tick ÷ ({hops} hops × hop) | {:.1} µs ÷ {:.1} µs = {ratio:.2} | ≤ 1.5 | {} |",
+            tick_s * 1e6,
+            hops as f64 * hop_med * 1e6,
+            yes(ratio <= 1.5)
+        ));
+    }
+    let plant_rtf = plant_sps * general.dt_s;
+    line(format!(
+        "| plant step (core + codec, uhi-general) | {plant_sps:.0} steps/s = {plant_rtf:.0}× real time | ≥ 20,000× | {} |",
+        yes(plant_rtf >= 20_000.0)
+    ));
+    line(format!(
+        "| sensors step | {sensors_sps:.0} steps/s | — | — |"
+    ));
+    line(format!(
+        "| estimator step (EKF + codec) | {ekf_sps:.0} steps/s | ≥ 200,000 | {} |",
+        yes(ekf_sps >= 200_000.0)
+    ));
+    line(format!(
+        "| controller step (PID) / supervisor step | {controller_pid_sps:.0} / {supervisor_sps:.0} steps/s | — | — |"
+    ));
+    line(format!(
+        "| controller step on MPC ticks (uhi-mpc, {} solves) | p50 {:.3} ms, p99 {:.3} ms | p99 ≤ 2 ms | {} |",
+        mpc_ticks.len(),
+        mpc_p50 * 1e3,
+        mpc_p99 * 1e3,
+        yes(mpc_p99 <= 2e-3)
+    ));
+    line(format!(
+        "| sweep {} seeds uhi-risk-willing{}: --jobs 1 / --jobs 2 | {:.2} s / {:.2} s = {speedup:.2}× (CPU {:.2}× wall with 2 jobs) | ≥ 1.8× | {} |",
+        a.sweep_seeds,
+        a.sweep_duration.map(|d| format!(" ({d} s)")).unwrap_or_default(),
+        sweep1.wall_s,
+        sweep2.wall_s,
+        sweep2.cpu_s / sweep2.wall_s.max(1e-9),
+        yes(speedup >= 1.8)
+    ));
+    for (name, kb) in &rss {
+        line(format!(
+            "| peak RSS {name} (uhi-general distributed) | {:.1} MB | ≤ 50 MB | {} |",
+            *kb as f64 / 1024.0,
+            if name == "clock" {
+                "—"
+            } else {
+                yes(*kb as f64 / 1024.0 <= 50.0)
+            }
+        ));
+    }
+    line("| RT with / without the recorder | n/a: no recorder in `floe run` yet | — | — |".into());
+    std::fs::write(out.join("bench.md"), &t)?;
+
+    let j = serde_json::json!({
+        "machine": { "cores": num_cpus(), "cpu": cpu_model, "load_before": load_before, "load_after": load_after },
+        "missions": missions.iter().map(|(stem, d, i)| serde_json::json!({
+            "scenario": stem, "distributed_rtf": d.rtf, "distributed_wall_s": d.wall_s,
+            "in_process_rtf": i.rtf, "in_process_wall_s": i.wall_s, "ticks": d.ticks,
+            "digest_distributed": d.digest, "digest_in_process": i.digest,
+            "outcome_distributed": d.outcome, "outcome_in_process": i.outcome,
+        })).collect::<Vec<_>>(),
+        "bus": {
+            "payload_bytes": payload, "hop_one_way_median_us": hop_med * 1e6,
+            "hop_one_way_p99_us": hop_p99 * 1e6, "hops_per_tick": hops,
+            "per_tick": ratios.iter().map(|(s, t, r)| serde_json::json!({
+                "scenario": s, "tick_us": t * 1e6, "ratio_to_floor": r })).collect::<Vec<_>>(),
+        },
+        "cores": {
+            "plant_steps_per_s": plant_sps, "plant_rtf": plant_rtf,
+            "sensors_steps_per_s": sensors_sps, "estimator_steps_per_s": ekf_sps,
+            "controller_pid_steps_per_s": controller_pid_sps, "supervisor_steps_per_s": supervisor_sps,
+            "mpc_tick_p50_ms": mpc_p50 * 1e3, "mpc_tick_p99_ms": mpc_p99 * 1e3,
+            "mpc_solves": mpc_ticks.len(),
+        },
+        "sweep": { "seeds": a.sweep_seeds, "duration_s": a.sweep_duration,
+            "jobs1_wall_s": sweep1.wall_s, "jobs2_wall_s": sweep2.wall_s, "speedup": speedup,
+            "jobs2_cpu_over_wall": sweep2.cpu_s / sweep2.wall_s.max(1e-9) },
+        "peak_rss_kb": rss.iter().map(|(n, k)| (n.clone(), serde_json::json!(k))).collect::<serde_json::Map<_, _>>(),
+        "recorder": "n/a: no recorder in floe run yet",
+    });
+    let json = a
+        .json
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs/bench.json"));
+    if let Some(d) = json.parent() {
+        std::fs::create_dir_all(d)?;
+    }
+    std::fs::write(&json, serde_json::to_string_pretty(&j)? + "\n")?;
+    println!(
+        "wrote {} and {}",
+        json.display(),
+        out.join("bench.md").display()
+    );
+    Ok(0)
 }

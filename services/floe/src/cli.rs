@@ -42,7 +42,10 @@ pub enum Cmd {
         #[arg(long)]
         aborts: Option<PathBuf>,
     },
-    /// Benchmarks (`floe bench bus`).
+    /// A Monte Carlo study: N seeds (× a parameter grid) of a scenario, in parallel in-process
+    /// runs; writes sweep.csv, summary.csv and sweep.json.
+    Sweep(crate::sweep::SweepArgs),
+    /// Benchmarks: `floe bench` (the whole suite: runs/bench.json) or `floe bench bus`.
     Bench(BenchArgs),
     /// The backbone's test chain: five seeded participants without physics.
     #[command(subcommand)]
@@ -149,8 +152,20 @@ pub struct ChainArgs {
 
 #[derive(Args)]
 pub struct BenchArgs {
-    /// What to benchmark: `bus`.
-    pub what: String,
+    /// What to benchmark: nothing (or `all`) for the whole suite, `bus` for the bus floor.
+    pub what: Option<String>,
+    /// The suite: the folder of the thesis scenarios.
+    #[arg(long, default_value = "scenarios/thesis")]
+    pub scenarios: PathBuf,
+    /// The suite: seeds of the `--jobs 1` vs `--jobs 2` sweep.
+    #[arg(long, default_value_t = 20)]
+    pub sweep_seeds: u64,
+    /// The suite: mission duration override of the sweep [s] (default: the scenario's).
+    #[arg(long)]
+    pub sweep_duration: Option<f64>,
+    /// The suite: where the runs and bench.json go.
+    #[arg(long, default_value = "runs/bench")]
+    pub out: PathBuf,
     /// Ticks of the chain run.
     #[arg(long, default_value_t = 5000)]
     pub ticks: u64,
@@ -193,6 +208,7 @@ pub fn main() -> i32 {
             bus,
         }) => crate::testkit_cmd::participant(&name, seed, decimate, pad, &bus),
         Cmd::Bench(a) => crate::bench::bench(a),
+        Cmd::Sweep(a) => crate::sweep::run(a),
         Cmd::Run(a) => crate::run::run(a),
         Cmd::Service(a) => crate::run::service(a),
         Cmd::Router(a) => crate::router::router(a),

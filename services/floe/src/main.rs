@@ -11,6 +11,7 @@ mod router;
 mod run;
 mod scenario;
 mod services;
+mod sweep;
 mod testkit_cmd;
 
 fn main() {

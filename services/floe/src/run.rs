@@ -73,17 +73,55 @@ pub struct ServiceArgs {
 fn load(path: &Path, seed: Option<u64>) -> Result<Scenario> {
     let mut s = Scenario::load(path).map_err(|e| anyhow::anyhow!("{e}"))?;
     if let Some(seed) = seed {
-        // A new seed draws new noise and, for a generated field, new ice.
-        s.scenario.seed = seed;
-        if let crate::scenario::IceSection::Generated(ice) = &mut s.ice {
-            ice.seed = seed;
-        }
+        set_seed(&mut s, seed);
     }
     Ok(s)
 }
 
+/// Overrides a scenario's seed: a new seed draws new noise and, for a generated field, new ice.
+pub fn set_seed(s: &mut Scenario, seed: u64) {
+    s.scenario.seed = seed;
+    if let crate::scenario::IceSection::Generated(ice) = &mut s.ice {
+        ice.seed = seed;
+    }
+}
+
+/// The five services of `s` built for an in-process run, in roster order.
+pub fn build_all(s: &Scenario, base: &Path) -> Result<Vec<Box<dyn Participant>>> {
+    SERVICES
+        .iter()
+        .map(|n| services::build(s, base, n))
+        .collect()
+}
+
+/// The environment variable naming a folder where each process of a run writes its peak
+/// resident memory at exit (`NAME.vmhwm_kb`, from VmHWM in /proc/self/status; `floe bench`).
+pub const PEAK_RSS_DIR_ENV: &str = "FLOE_PEAK_RSS_DIR";
+
+/// Peak resident memory of this process so far [kB] (VmHWM), if /proc tells.
+pub fn peak_rss_kb() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+fn write_peak_rss(name: &str) {
+    if let (Some(dir), Some(kb)) = (std::env::var_os(PEAK_RSS_DIR_ENV), peak_rss_kb()) {
+        let path = Path::new(&dir).join(format!("{name}.vmhwm_kb"));
+        if let Err(e) = std::fs::write(&path, format!("{kb}\n")) {
+            eprintln!("floe: {name}: writing {}: {e}", path.display());
+        }
+    }
+}
+
 /// `floe service NAME`.
 pub fn service(a: ServiceArgs) -> Result<i32> {
+    let r = service_inner(&a);
+    write_peak_rss(&a.name);
+    r
+}
+
+fn service_inner(a: &ServiceArgs) -> Result<i32> {
     let s = load(&a.scenario, a.seed)?;
     let base = a.scenario.parent().unwrap_or(Path::new(".")).to_path_buf();
     let session = a.bus.session.clone().context("--session is required")?;
@@ -122,15 +160,23 @@ pub fn service(a: ServiceArgs) -> Result<i32> {
 
 /// Collects the run's products tick by tick.
 pub struct RunWriter {
-    timeseries: BufWriter<File>,
-    events: BufWriter<File>,
-    buslog: BufWriter<File>,
+    /// None for a metrics-only writer (`floe sweep`).
+    files: Option<Files>,
     shadow: floe_supervisor::shell::SupervisorShell,
     pub metrics: Metrics,
     l_min: f64,
     progress: Option<Progress>,
     last_tick: u64,
     dt_s: f64,
+    /// The CSV line being built (reused).
+    line: String,
+    last_flush: Instant,
+}
+
+struct Files {
+    timeseries: BufWriter<File>,
+    events: BufWriter<File>,
+    buslog: BufWriter<File>,
 }
 
 struct Progress {
@@ -157,6 +203,11 @@ pub struct Metrics {
     pub mpc_fallbacks: u64,
     pub phase: String,
     pub abort_reason: String,
+    /// Every under-ice altitude sample when kept (`floe sweep`'s distribution), else empty.
+    #[serde(skip)]
+    pub altitudes: Vec<f64>,
+    #[serde(skip)]
+    keep_altitudes: bool,
 }
 
 const TS_HEADER: &str = "tick,t_s,north_m,east_m,depth_m,roll_rad,pitch_rad,yaw_rad,u_mps,v_mps,w_mps,p_radps,q_radps,r_radps,\
@@ -165,19 +216,35 @@ ice_draft_m,altitude_m,uhi_altitude_m,radiance,radiance_sun,radiance_lamp,desire
 shaft_rev_s,delta_s_rad,delta_r_rad,cmd_shaft_rev_s,cmd_delta_s_rad,cmd_delta_r_rad,controller_mode,active_waypoint,cross_track_m,\
 mpc_status,mpc_u_mps,mpc_altitude_m,mpc_pitch_rad,mpc_desired_altitude_m,mpc_first_move_q_radps,phase,energy_j";
 
-fn f(x: f64) -> String {
+/// Appends `,x` (empty for a non-finite value) to a CSV line.
+fn put(line: &mut String, x: f64) {
+    use std::fmt::Write as _;
+    line.push(',');
     if x.is_finite() {
-        format!("{x}")
-    } else {
-        String::new()
+        let _ = write!(line, "{x}");
     }
 }
+
+/// Appends `,x` for Some, `,` for None.
+fn put_opt(line: &mut String, x: Option<f64>) {
+    match x {
+        Some(x) => put(line, x),
+        None => line.push(','),
+    }
+}
+
+/// Output buffer of each run file [B]: large, so the files are written in big blocks.
+const FILE_BUFFER_B: usize = 1 << 20;
+
+/// How often the files are flushed while a run goes [s of wall time].
+const FLUSH_EVERY_S: f64 = 0.25;
 
 impl RunWriter {
     pub fn create(dir: &Path, s: &Scenario, progress: bool) -> Result<RunWriter> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let open = |n: &str| -> Result<BufWriter<File>> {
-            Ok(BufWriter::new(
+            Ok(BufWriter::with_capacity(
+                FILE_BUFFER_B,
                 File::create(dir.join(n)).with_context(|| format!("creating {n}"))?,
             ))
         };
@@ -185,39 +252,59 @@ impl RunWriter {
         writeln!(timeseries, "{TS_HEADER}")?;
         let mut buslog = open("bus.log")?;
         buslog.write_all(b"FLOEBUS1")?;
-        Ok(RunWriter {
+        let files = Files {
             timeseries,
             events: open("events.jsonl")?,
             buslog,
+        };
+        let mut w = Self::metrics_only(s)?;
+        w.files = Some(files);
+        w.progress = progress.then(|| Progress {
+            started: Instant::now(),
+            last_print: Instant::now(),
+        });
+        Ok(w)
+    }
+
+    /// A writer that writes no file and keeps only the metrics, with every under-ice altitude
+    /// sample for the distribution (`floe sweep`).
+    pub fn metrics_only(s: &Scenario) -> Result<RunWriter> {
+        Ok(RunWriter {
+            files: None,
             shadow: services::supervisor(s)?,
             metrics: Metrics {
                 min_altitude_m: f64::INFINITY,
+                keep_altitudes: true,
                 ..Default::default()
             },
             l_min: s.supervisor.radiance.l_min_w_m2_sr_nm,
-            progress: progress.then(|| Progress {
-                started: Instant::now(),
-                last_print: Instant::now(),
-            }),
+            progress: None,
             last_tick: s.last_tick(),
             dt_s: s.scenario.dt_s,
+            line: String::with_capacity(1024),
+            last_flush: Instant::now(),
         })
     }
 
     fn event(&mut self, tick: u64, source: &str, e: &floe_schemas::EventRecord) {
+        let Some(files) = &mut self.files else {
+            return;
+        };
         let mut v = serde_json::to_value(e).unwrap_or_default();
         if let Some(o) = v.as_object_mut() {
             o.insert("tick".into(), tick.into());
             o.insert("source".into(), source.into());
         }
-        let _ = writeln!(self.events, "{v}");
+        let _ = writeln!(files.events, "{v}");
     }
 
-    /// Flushes every file (called each tick by the sink and at the end).
+    /// Flushes every file (every FLUSH_EVERY_S of wall time while the run goes, and at the end).
     pub fn flush(&mut self) {
-        let _ = self.timeseries.flush();
-        let _ = self.events.flush();
-        let _ = self.buslog.flush();
+        if let Some(files) = &mut self.files {
+            let _ = files.timeseries.flush();
+            let _ = files.events.flush();
+            let _ = files.buslog.flush();
+        }
     }
 
     fn row(
@@ -229,46 +316,71 @@ impl RunWriter {
         c: &ControlOutput,
         m: &MissionStatus,
     ) {
+        let Some(files) = &mut self.files else {
+            return;
+        };
         let uhi = fr.uhi.as_ref();
         let mpc = c.mpc.as_ref();
-        let mut cols: Vec<String> = vec![tick.to_string(), f(t.t_s)];
-        cols.extend(t.eta.iter().chain(t.nu.iter()).map(|x| f(*x)));
-        cols.extend(e.eta.iter().chain(e.nu.iter()).map(|x| f(*x)));
-        cols.push(f(t.ice_draft_m));
-        cols.push(f(t.altitude_m));
-        cols.push(uhi.map(|u| f(u.altitude_m)).unwrap_or_default());
-        cols.push(uhi.map(|u| f(u.radiance)).unwrap_or_default());
-        cols.push(uhi.map(|u| f(u.sun_term)).unwrap_or_default());
-        cols.push(uhi.map(|u| f(u.lamp_term)).unwrap_or_default());
-        cols.extend(
-            [
-                c.desired_altitude_m,
-                c.desired_depth_m,
-                c.desired_heading_rad,
-                c.desired_pitch_rad,
-            ]
-            .map(f),
-        );
-        cols.extend(t.actuators.iter().chain(c.command.iter()).map(|x| f(*x)));
-        cols.push(c.mode.name().to_string());
-        cols.push(c.active_waypoint.to_string());
-        cols.push(f(c.cross_track_m));
-        cols.push(mpc.map(|m| m.status.name().to_string()).unwrap_or_default());
-        for i in 0..4 {
-            cols.push(mpc.map(|m| f(m.inputs[i])).unwrap_or_default());
+        let line = &mut self.line;
+        line.clear();
+        {
+            use std::fmt::Write as _;
+            let _ = write!(line, "{tick}");
         }
-        cols.push(mpc.map(|m| f(m.first_move_q_radps)).unwrap_or_default());
-        cols.push(m.phase.name().to_string());
-        cols.push(f(t.energy_total_j));
-        let _ = writeln!(self.timeseries, "{}", cols.join(","));
+        put(line, t.t_s);
+        for x in t.eta.iter().chain(t.nu.iter()) {
+            put(line, *x);
+        }
+        for x in e.eta.iter().chain(e.nu.iter()) {
+            put(line, *x);
+        }
+        put(line, t.ice_draft_m);
+        put(line, t.altitude_m);
+        put_opt(line, uhi.map(|u| u.altitude_m));
+        put_opt(line, uhi.map(|u| u.radiance));
+        put_opt(line, uhi.map(|u| u.sun_term));
+        put_opt(line, uhi.map(|u| u.lamp_term));
+        for x in [
+            c.desired_altitude_m,
+            c.desired_depth_m,
+            c.desired_heading_rad,
+            c.desired_pitch_rad,
+        ] {
+            put(line, x);
+        }
+        for x in t.actuators.iter().chain(c.command.iter()) {
+            put(line, *x);
+        }
+        line.push(',');
+        line.push_str(c.mode.name());
+        {
+            use std::fmt::Write as _;
+            let _ = write!(line, ",{}", c.active_waypoint);
+        }
+        put(line, c.cross_track_m);
+        line.push(',');
+        if let Some(m) = mpc {
+            line.push_str(m.status.name());
+        }
+        for i in 0..4 {
+            put_opt(line, mpc.map(|m| m.inputs[i]));
+        }
+        put_opt(line, mpc.map(|m| m.first_move_q_radps));
+        line.push(',');
+        line.push_str(m.phase.name());
+        put(line, t.energy_total_j);
+        line.push('\n');
+        let _ = files.timeseries.write_all(line.as_bytes());
     }
 
     fn absorb(&mut self, tick: u64, samples: &TickSamples) -> Result<()> {
-        for (key, s) in samples {
-            let _ = self.buslog.write_all(&tick.to_le_bytes());
-            for part in [key.as_bytes(), s.encoding.as_bytes(), &s.payload] {
-                let _ = self.buslog.write_all(&(part.len() as u64).to_le_bytes());
-                let _ = self.buslog.write_all(part);
+        if let Some(files) = &mut self.files {
+            for (key, s) in samples {
+                let _ = files.buslog.write_all(&tick.to_le_bytes());
+                for part in [key.as_bytes(), s.encoding.as_bytes(), &s.payload] {
+                    let _ = files.buslog.write_all(&(part.len() as u64).to_le_bytes());
+                    let _ = files.buslog.write_all(part);
+                }
             }
         }
         let get = |k: &str| {
@@ -320,6 +432,9 @@ impl RunWriter {
             mm.altitude_sum += t.altitude_m;
             mm.altitude_n += 1;
             mm.mean_altitude_m = mm.altitude_sum / mm.altitude_n as f64;
+            if mm.keep_altitudes {
+                mm.altitudes.push(t.altitude_m);
+            }
         }
         if let (Some(u), floe_schemas::MissionPhase::Survey) = (&fr.uhi, m.phase) {
             mm.radiance_n += 1;
@@ -351,7 +466,12 @@ impl TickSink for RunWriter {
         if let Err(e) = self.absorb(tick, samples) {
             eprintln!("floe: recording tick {tick}: {e:#}");
         }
-        self.flush();
+        // Written as the run goes: flushed every FLUSH_EVERY_S and at the last tick (and by
+        // `floe run` when the run ends for any reason), not every tick.
+        if self.last_flush.elapsed().as_secs_f64() > FLUSH_EVERY_S || tick == self.last_tick {
+            self.last_flush = Instant::now();
+            self.flush();
+        }
         if let Some(p) = &mut self.progress {
             if p.last_print.elapsed().as_secs_f64() > 0.25 || tick == self.last_tick {
                 p.last_print = Instant::now();
@@ -377,6 +497,12 @@ impl TickSink for RunWriter {
 
 /// `floe run`.
 pub fn run(a: RunArgs) -> Result<i32> {
+    let r = run_inner(a);
+    write_peak_rss("clock");
+    r
+}
+
+fn run_inner(a: RunArgs) -> Result<i32> {
     let s = load(&a.scenario, a.seed)?;
     let base = a.scenario.parent().unwrap_or(Path::new(".")).to_path_buf();
     if a.external_all && a.bus.session.is_none() {
@@ -397,10 +523,7 @@ pub fn run(a: RunArgs) -> Result<i32> {
     let roster = services::roster(vec![]);
     let t0 = Instant::now();
     let result = if a.in_process {
-        let mut parts: Vec<Box<dyn Participant>> = SERVICES
-            .iter()
-            .map(|n| services::build(&s, &base, n))
-            .collect::<Result<_>>()?;
+        let mut parts = build_all(&s, &base)?;
         floe_bus::run_in_process(&roster, &mut parts, s.last_tick(), s.dt_ns(), &mut writer)
     } else {
         let mut bus = a.bus.clone();
