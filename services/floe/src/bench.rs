@@ -15,7 +15,9 @@
 //! 3. the services' step costs measured inside an in-process mission (each participant's
 //!    `step` timed: the core plus its input decoding and output encoding, as a run pays it):
 //!    plant steps/s and real-time factor, sensors and estimator (EKF) steps/s; the controller's
-//!    step on the ticks where the MPC solves (p50, p99) in `uhi-mpc`;
+//!    step on the ticks where the MPC solves (p50, p99) in `uhi-mpc`. Rates and quantiles are
+//!    taken on the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`), so that other processes on a
+//!    shared machine do not count; the MPC's wall p99 is printed beside it;
 //! 4. `floe sweep` of `--sweep-seeds` seeds of `uhi-risk-willing` with one and with two jobs;
 //! 5. the peak resident memory (VmHWM at exit) of each service process and of the clock in the
 //!    distributed `uhi-general` run;
@@ -248,9 +250,20 @@ fn num_cpus() -> usize {
         .unwrap_or(1)
 }
 
-type StepTimes = std::sync::Arc<std::sync::Mutex<Vec<(u64, f64)>>>;
+/// (tick, wall seconds, thread CPU seconds) of every step.
+type StepTimes = std::sync::Arc<std::sync::Mutex<Vec<(u64, f64, f64)>>>;
 
-/// A participant wrapper that records (tick, seconds) of every `step`.
+/// CPU time of the calling thread [s] (what a step costs whatever else the machine runs).
+fn thread_cpu_s() -> f64 {
+    // SAFETY: clock_gettime only writes the struct it is given.
+    let mut ts: libc::timespec = unsafe { std::mem::zeroed() };
+    if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) } != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+/// A participant wrapper that records the wall and CPU time of every `step`.
 struct Timed {
     inner: Box<dyn floe_bus::Participant>,
     times: StepTimes,
@@ -263,10 +276,12 @@ impl floe_bus::Participant for Timed {
         sim_time_ns: u64,
         inputs: &floe_bus::Inputs<'_>,
     ) -> Result<Vec<floe_bus::Output>, floe_bus::StepError> {
+        let c = thread_cpu_s();
         let t = Instant::now();
         let out = self.inner.step(tick, sim_time_ns, inputs);
         let dt = t.elapsed().as_secs_f64();
-        self.times.lock().expect("step times").push((tick, dt));
+        let dc = thread_cpu_s() - c;
+        self.times.lock().expect("step times").push((tick, dt, dc));
         out
     }
 }
@@ -289,8 +304,8 @@ impl floe_bus::TickSink for SizeSink {
 
 /// What one timed in-process mission measured.
 struct TimedMission {
-    /// (tick, step seconds) of every service, in roster order.
-    times: Vec<Vec<(u64, f64)>>,
+    /// (tick, wall s, CPU s) of every service's steps, in roster order.
+    times: Vec<Vec<(u64, f64, f64)>>,
     /// Mean payload of a sample [B].
     mean_bytes: f64,
     dt_s: f64,
@@ -333,6 +348,9 @@ fn timed_mission(path: &std::path::Path) -> anyhow::Result<TimedMission> {
 struct MissionRun {
     rtf: f64,
     wall_s: f64,
+    sim_s: f64,
+    /// CPU time of every process of the run (the clock and the services) [s].
+    cpu_s: f64,
     ticks: u64,
     digest: String,
     outcome: String,
@@ -359,16 +377,21 @@ fn floe_run(
         std::fs::create_dir_all(d)?;
         cmd.env(crate::run::PEAK_RSS_DIR_ENV, d);
     }
+    let cpu0 = crate::sweep::children_cpu_time_s();
     let status = cmd
         .stdout(std::process::Stdio::null())
         .status()
         .with_context(|| format!("floe run {}", scenario.display()))?;
+    let cpu_s = crate::sweep::children_cpu_time_s() - cpu0;
     let report: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(out.join("report.json"))
             .with_context(|| format!("{}/report.json", out.display()))?,
     )?;
+    // A mission the supervisor aborts (uhi-general at seed 1 hits a keel and aborts) still
+    // measures the bus and the cores over the ticks it ran; a failed run does not.
+    let outcome = report["outcome"].as_str().unwrap_or("");
     anyhow::ensure!(
-        status.success(),
+        status.success() || outcome.starts_with("aborted"),
         "floe run {}{} did not complete: {}",
         scenario.display(),
         if in_process { " --in-process" } else { "" },
@@ -377,6 +400,8 @@ fn floe_run(
     Ok(MissionRun {
         rtf: report["real_time_factor"].as_f64().unwrap_or(f64::NAN),
         wall_s: report["wall_time_s"].as_f64().unwrap_or(f64::NAN),
+        sim_s: report["sim_time_s"].as_f64().unwrap_or(f64::NAN),
+        cpu_s,
         ticks: report["ticks"].as_u64().unwrap_or(0),
         digest: report["digest"].as_str().unwrap_or("").to_string(),
         outcome: report["outcome"].as_str().unwrap_or("").to_string(),
@@ -416,8 +441,9 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     eprintln!("floe bench: timing the services in-process (uhi-general, uhi-mpc)");
     let general = timed_mission(&scen("uhi-general"))?;
     let mpc = timed_mission(&scen("uhi-mpc"))?;
+    // Steps per second of CPU time (the machine is shared: wall time counts other processes).
     let steps_per_s = |m: &TimedMission, i: usize| {
-        let total: f64 = m.times[i].iter().map(|(_, t)| t).sum();
+        let total: f64 = m.times[i].iter().map(|(_, _, c)| c).sum();
         m.times[i].len() as f64 / total.max(1e-12)
     };
     let plant_sps = steps_per_s(&general, 0);
@@ -425,13 +451,16 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     let ekf_sps = steps_per_s(&general, 2);
     let controller_pid_sps = steps_per_s(&general, 3);
     let supervisor_sps = steps_per_s(&general, 4);
-    let mut mpc_ticks: Vec<f64> = mpc.times[3]
-        .iter()
-        .filter(|(k, _)| k.is_multiple_of(mpc.mpc_every))
-        .map(|(_, t)| *t)
-        .collect();
+    let mpc_solves = || {
+        mpc.times[3]
+            .iter()
+            .filter(|(k, _, _)| k.is_multiple_of(mpc.mpc_every))
+    };
+    let mut mpc_ticks: Vec<f64> = mpc_solves().map(|(_, _, c)| *c).collect();
+    let mut mpc_wall: Vec<f64> = mpc_solves().map(|(_, w, _)| *w).collect();
     let mpc_p50 = quantile(&mut mpc_ticks, 0.5);
     let mpc_p99 = quantile(&mut mpc_ticks, 0.99);
+    let mpc_wall_p99 = quantile(&mut mpc_wall, 0.99);
 
     // 1. Missions, distributed and in-process, as `floe run` runs them.
     let mut missions = vec![];
@@ -502,15 +531,21 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     for (stem, dist, inproc) in &missions {
         let target_in = if *stem == "uhi-mpc" { 2000.0 } else { 10_000.0 };
         line(format!(
-            "| {stem} 1000 s, distributed (5 processes over Zenoh) | {:.0}× real time ({:.2} s) | ≥ 200× | {} |",
+            "| {stem} ({:.0} s sim, {}), distributed (5 processes over Zenoh) | {:.0}× real time ({:.2} s wall, {:.2} CPU-s in all 6 processes) | ≥ 200× | {} |",
+            dist.sim_s,
+            dist.outcome.split(':').next().unwrap_or(""),
             dist.rtf,
             dist.wall_s,
+            dist.cpu_s,
             yes(dist.rtf >= 200.0)
         ));
         line(format!(
-            "| {stem} 1000 s, in-process | {:.0}× real time ({:.2} s) | ≥ {target_in:.0}× | {} |",
+            "| {stem} ({:.0} s sim), in-process | {:.0}× real time ({:.2} s wall; {:.2} CPU-s = {:.0}× real time per CPU second) | ≥ {target_in:.0}× | {} |",
+            inproc.sim_s,
             inproc.rtf,
             inproc.wall_s,
+            inproc.cpu_s,
+            inproc.sim_s / inproc.cpu_s.max(1e-9),
             yes(inproc.rtf >= target_in)
         ));
         line(format!(
@@ -542,24 +577,25 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     }
     let plant_rtf = plant_sps * general.dt_s;
     line(format!(
-        "| plant step (core + codec, uhi-general) | {plant_sps:.0} steps/s = {plant_rtf:.0}× real time | ≥ 20,000× | {} |",
+        "| plant step (core + codec, uhi-general), per CPU second | {plant_sps:.0} steps/s = {plant_rtf:.0}× real time | ≥ 20,000× | {} |",
         yes(plant_rtf >= 20_000.0)
     ));
     line(format!(
-        "| sensors step | {sensors_sps:.0} steps/s | — | — |"
+        "| sensors step, per CPU second | {sensors_sps:.0} steps/s | — | — |"
     ));
     line(format!(
-        "| estimator step (EKF + codec) | {ekf_sps:.0} steps/s | ≥ 200,000 | {} |",
+        "| estimator step (EKF + codec), per CPU second | {ekf_sps:.0} steps/s | ≥ 200,000 | {} |",
         yes(ekf_sps >= 200_000.0)
     ));
     line(format!(
-        "| controller step (PID) / supervisor step | {controller_pid_sps:.0} / {supervisor_sps:.0} steps/s | — | — |"
+        "| controller step (PID) / supervisor step, per CPU second | {controller_pid_sps:.0} / {supervisor_sps:.0} steps/s | — | — |"
     ));
     line(format!(
-        "| controller step on MPC ticks (uhi-mpc, {} solves) | p50 {:.3} ms, p99 {:.3} ms | p99 ≤ 2 ms | {} |",
+        "| controller step on MPC ticks (uhi-mpc, {} solves), CPU time | p50 {:.3} ms, p99 {:.3} ms (wall p99 {:.3} ms) | p99 ≤ 2 ms | {} |",
         mpc_ticks.len(),
         mpc_p50 * 1e3,
         mpc_p99 * 1e3,
+        mpc_wall_p99 * 1e3,
         yes(mpc_p99 <= 2e-3)
     ));
     line(format!(
@@ -590,6 +626,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
         "missions": missions.iter().map(|(stem, d, i)| serde_json::json!({
             "scenario": stem, "distributed_rtf": d.rtf, "distributed_wall_s": d.wall_s,
             "in_process_rtf": i.rtf, "in_process_wall_s": i.wall_s, "ticks": d.ticks,
+            "sim_s": d.sim_s, "distributed_cpu_s": d.cpu_s, "in_process_cpu_s": i.cpu_s,
             "digest_distributed": d.digest, "digest_in_process": i.digest,
             "outcome_distributed": d.outcome, "outcome_in_process": i.outcome,
         })).collect::<Vec<_>>(),
@@ -603,7 +640,8 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
             "plant_steps_per_s": plant_sps, "plant_rtf": plant_rtf,
             "sensors_steps_per_s": sensors_sps, "estimator_steps_per_s": ekf_sps,
             "controller_pid_steps_per_s": controller_pid_sps, "supervisor_steps_per_s": supervisor_sps,
-            "mpc_tick_p50_ms": mpc_p50 * 1e3, "mpc_tick_p99_ms": mpc_p99 * 1e3,
+            "mpc_tick_cpu_p50_ms": mpc_p50 * 1e3, "mpc_tick_cpu_p99_ms": mpc_p99 * 1e3,
+            "mpc_tick_wall_p99_ms": mpc_wall_p99 * 1e3, "step_rates_basis": "thread CPU time",
             "mpc_solves": mpc_ticks.len(),
         },
         "sweep": { "seeds": a.sweep_seeds, "duration_s": a.sweep_duration,
