@@ -12,6 +12,7 @@ mod router;
 mod run;
 mod scenario;
 mod services;
+mod sweep;
 mod testkit_cmd;
 
 fn main() {
