@@ -20,7 +20,9 @@
 //!    not complete within the tick timeout (a frozen participant), a sample on a member's key
 //!    that does not decode or has another schema version, or two different payloads for one
 //!    tick end the run with a [`BusError`] naming the participant and tick; the clock then
-//!    publishes a `Failed` grant and participants exit. Samples from unknown senders, other
+//!    publishes a `Failed` grant and participants exit. A lost participant is reported after
+//!    [`LOSS_GRACE`] (300 ms) in which no tick completes, so that when it died of a bad sample
+//!    that reaches the clock later (a large one), the bad sample is what the run reports. Samples from unknown senders, other
 //!    sessions, or mismatched keys are rejected and counted, never used.
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -439,6 +441,10 @@ pub fn run_participant(
     }
 }
 
+/// How long the clock keeps reading after it lost a participant before it reports the loss
+/// (a bad sample found in that time is reported instead: it is the cause).
+pub const LOSS_GRACE: Duration = Duration::from_millis(300);
+
 /// How the clock runs.
 #[derive(Debug, Clone)]
 pub struct ClockConfig {
@@ -582,14 +588,25 @@ fn clock_loop(
         let _ = bus.grant(tick, ClockState::Failed, &e.to_string(), cfg.dt_ns);
         Err(e)
     };
+    // A lost participant (exit, kill, lost liveliness) is reported after LOSS_GRACE, during
+    // which no tick completes: a participant that died of a bad sample is found before the
+    // clock has the same sample (a large one arrives later), and the bad sample, the cause,
+    // is what the run must report.
+    let mut loss: Option<(BusError, Instant)> = None;
     while !collector.finished() {
-        if last_watch.elapsed() >= Duration::from_millis(50) {
-            last_watch = Instant::now();
-            if let Some(e) = watchdog.check(collector.next) {
+        if let Some((_, at)) = &loss {
+            if at.elapsed() >= LOSS_GRACE {
+                let (e, _) = loss.take().expect("a pending loss");
                 return fail(&bus, e, collector.next);
             }
+        } else if last_watch.elapsed() >= Duration::from_millis(50) {
+            last_watch = Instant::now();
+            if let Some(e) = watchdog.check(collector.next) {
+                loss = Some((e, Instant::now()));
+                continue;
+            }
         }
-        if last_progress.elapsed() >= opts.tick_timeout {
+        if loss.is_none() && last_progress.elapsed() >= opts.tick_timeout {
             let missing = collector.missing(roster);
             let mut names: Vec<String> = Vec::new();
             for (p, _) in &missing {
@@ -615,12 +632,12 @@ fn clock_loop(
         match ev {
             Event::Token { key, present } => {
                 if let Some(gone) = presence.apply(s, &key, present) {
-                    if members.contains(&gone) {
+                    if members.contains(&gone) && loss.is_none() {
                         let e = BusError::LostLiveliness {
                             participant: gone,
                             tick: collector.next,
                         };
-                        return fail(&bus, e, collector.next);
+                        loss = Some((e, Instant::now()));
                     }
                 }
             }
@@ -680,7 +697,7 @@ fn clock_loop(
                     Ok(Offer::Stale) => rej.stale += 1,
                     Err(e) => return fail(&bus, e, collector.next),
                 }
-                if collector.complete(roster, sink) > 0 {
+                if loss.is_none() && collector.complete(roster, sink) > 0 {
                     last_progress = Instant::now();
                     let want = collector.final_tick.min(collector.next + window - 1);
                     if collector.finished() {

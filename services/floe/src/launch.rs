@@ -5,6 +5,7 @@
 //! manipulators used by the tests (`--kill NAME@TICK`, `--stop NAME@TICK`): they act when the
 //! clock reaches that tick.
 
+use std::os::unix::process::CommandExt;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -49,11 +50,16 @@ pub fn free_port() -> std::io::Result<u16> {
 }
 
 /// Starts `floe <args…>` as a child process (stdout to null, stderr inherited so participant
-/// errors reach the user).
+/// errors reach the user), in a process group of its own: a SIGSTOP fault then freezes only
+/// that child, and the kernel's SIGHUP + SIGCONT to a stopped member of an orphaned process
+/// group (the caller's group once its shell is gone, as under `nohup … &`) cannot resume it
+/// behind the tick timeout's back. A child that loses the clock exits by itself (its
+/// liveliness watch), so it needs no terminal signal.
 pub fn spawn_floe(name: &str, args: &[String]) -> std::io::Result<ChildProc> {
     let exe = std::env::current_exe()?;
     let child = Command::new(exe)
         .args(args)
+        .process_group(0)
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::inherit())
@@ -76,6 +82,7 @@ pub fn spawn_command(
     let child = Command::new(prog)
         .args(rest)
         .args(extra_args)
+        .process_group(0)
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::inherit())
@@ -110,6 +117,17 @@ impl Children {
             injector: None,
             faults,
             injected: Vec::new(),
+        }
+    }
+
+    /// After a run with an injected fault: prints to stderr when it was injected and how long
+    /// the run took to end after it, and to stdout the machine-readable line
+    /// `fault NAME tick TICK detected_after_s SECONDS` the fault tests read.
+    pub fn report_fault(&self) {
+        if let Some((p, tick, at)) = self.injected.first() {
+            let d = at.elapsed().as_secs_f64();
+            eprintln!("floe: injected fault into {p} at tick {tick}; run ended {d:.3} s later");
+            println!("fault {p} tick {tick} detected_after_s {d:.3}");
         }
     }
 

@@ -41,6 +41,10 @@ pub struct RunArgs {
     /// SIGSTOP a service when the clock reaches a tick: NAME@TICK.
     #[arg(long)]
     pub stop: Vec<Fault>,
+    /// Publish hostile input from a foreign peer when the clock reaches a tick:
+    /// KIND:PARTICIPANT/TOPIC@TICK (kinds and outcomes: services/floe/src/inject.rs).
+    #[arg(long, conflicts_with = "in_process")]
+    pub inject: Vec<crate::inject::Injection>,
     /// Start no service: every participant is external (as `[participants.X] external =
     /// true` for all five) and joins the clock over the bus — e.g. one container per service
     /// against a router (compose/). Needs `--session` and a way onto that bus
@@ -453,6 +457,14 @@ pub fn run(a: RunArgs) -> Result<i32> {
             .chain(a.stop.iter().cloned().map(|f| Fault { kill: false, ..f }))
             .collect();
         let mut children = Children::new(procs, faults);
+        if !a.inject.is_empty() {
+            let mut o = bus.options(&session);
+            o.listen.clear();
+            if o.zenoh_config.is_none() {
+                o.connect = bus.listen.clone();
+            }
+            children.injector = Some(crate::inject::Injector::new(&o, a.inject.clone())?);
+        }
         let cfg = ClockConfig {
             last_tick: s.last_tick(),
             dt_ns: s.dt_ns(),
@@ -465,6 +477,7 @@ pub fn run(a: RunArgs) -> Result<i32> {
             &mut writer,
             &mut children,
         );
+        children.report_fault();
         children.reap(std::time::Duration::from_secs(if r.is_ok() {
             5
         } else {

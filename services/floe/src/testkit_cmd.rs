@@ -111,11 +111,7 @@ fn run_chain_result(a: &ChainArgs) -> anyhow::Result<ChainResult> {
                 &mut NullSink,
                 &mut children,
             );
-            if let Some((p, tick, at)) = children.injected.first() {
-                let d = at.elapsed().as_secs_f64();
-                eprintln!("floe: injected fault into {p} at tick {tick}; run ended {d:.3} s later");
-                println!("fault {p} tick {tick} detected_after_s {d:.3}");
-            }
+            children.report_fault();
             let grace = if r.is_ok() { 3 } else { 1 };
             children.reap(std::time::Duration::from_secs(grace));
             r

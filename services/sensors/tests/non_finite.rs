@@ -7,9 +7,12 @@ mod common;
 use common::Truth;
 use floe_sensors::{SensorError, SensorInputs, SensorSuite, SensorsConfig};
 
+/// Sets one value of the inputs.
+type Edit = Box<dyn Fn(&mut SensorInputs, f64)>;
+
 /// (field name as the error spells it, edit) for every f64 of the inputs.
-fn every_field(substeps: usize) -> Vec<(String, Box<dyn Fn(&mut SensorInputs, f64)>)> {
-    let mut out: Vec<(String, Box<dyn Fn(&mut SensorInputs, f64)>)> = Vec::new();
+fn every_field(substeps: usize) -> Vec<(String, Edit)> {
+    let mut out: Vec<(String, Edit)> = Vec::new();
     out.push(("t_s".into(), Box::new(|i, v| i.t_s = v)));
     for k in 0..6 {
         out.push((format!("eta[{k}]"), Box::new(move |i, v| i.eta[k] = v)));

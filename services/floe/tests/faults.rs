@@ -1,0 +1,604 @@
+//! The hardening suite of the whole co-simulation (`floe run`, every service its own process
+//! over Zenoh): process faults, hostile input on every topic, and safe defaults. The README
+//! section "Hardening: what was tried and what held" tabulates what these tests try.
+//!
+//! * **Faults.** 20 seeded trials: each of the five services SIGKILLed and SIGSTOPped twice,
+//!   at a tick drawn from a fixed seed. The documented bounds: a killed service ends the run
+//!   within 2 s (its exit or its lost liveliness token), a frozen one at the tick timeout
+//!   (1 s here) plus the clock's 50 ms polling; each with an error naming the service and
+//!   the tick, the outcome `aborted: loss of contact with NAME`, and a run directory
+//!   (report.json, events.jsonl, timeseries.csv, bus.log) complete and readable up to exactly
+//!   that tick.
+//! * **Hostile input.** A foreign peer (`--inject`, services/floe/src/inject.rs) publishes on
+//!   every service topic: garbage, truncated, oversized and wrong-version samples each end the
+//!   run naming the sender, the topic and the tick; foreign-session, unknown-sender,
+//!   mismatched-key, stale, replayed (duplicated, out-of-order) samples and a 2,000-sample
+//!   flood are rejected and counted, and the run keeps the digest of the clean run.
+//! * **Safe defaults.** Every process of a default run listens on the loopback only and opens
+//!   no UDP socket (multicast scouting is off); two concurrent runs on one Zenoh network keep
+//!   their own digests.
+//!
+//! The runs use a copy of `scenarios/thesis/uhi-general.toml` cut to 60 s (1,500 ticks) and
+//! run one at a time, so the timing bounds are not distorted by each other on 2 cores. Every
+//! run has a hang guard: a run that does not end in time fails the test.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+const SERVICES: [&str; 5] = ["plant", "sensors", "estimator", "controller", "supervisor"];
+/// The service topics, as `participant/topic`.
+const TOPICS: [&str; 5] = [
+    "plant/truth",
+    "sensors/measurements",
+    "estimator/estimate",
+    "controller/command",
+    "supervisor/mission",
+];
+/// Ticks of the short scenario (60 s at Δt = 0.04 s: ticks 0 … 1500).
+const TICKS: u64 = 1501;
+/// The tick timeout of the fault trials [s].
+const TICK_TIMEOUT_S: f64 = 1.0;
+/// The documented bound on the detection of a killed service [s] (README "The bus").
+const KILL_BOUND_S: f64 = 2.0;
+/// Slack on the tick-timeout bound: the clock checks every 50 ms; the rest is for a loaded
+/// 2-core CI machine.
+const STOP_SLACK_S: f64 = 1.0;
+/// Hang guard for one run [s].
+const HANG_S: f64 = 60.0;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("floe-faults-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The thesis scenario of Table 4.1 cut to `seconds`, written into `dir`.
+fn cut_scenario(dir: &Path, seconds: u32) -> PathBuf {
+    let src = std::fs::read_to_string(root().join("scenarios/thesis/uhi-general.toml")).unwrap();
+    assert!(
+        src.contains("duration_s = 1000.0"),
+        "uhi-general duration changed"
+    );
+    let path = dir.join(format!("uhi-general-{seconds}s.toml"));
+    let cut = src.replace("duration_s = 1000.0", &format!("duration_s = {seconds}.0"));
+    std::fs::write(&path, cut).unwrap();
+    path
+}
+
+/// The thesis scenario of Table 4.1 cut to 60 s.
+fn short_scenario(dir: &Path) -> PathBuf {
+    cut_scenario(dir, 60)
+}
+
+struct Run {
+    code: i32,
+    stdout: String,
+    stderr: String,
+    dir: PathBuf,
+}
+
+impl Run {
+    fn report(&self) -> Value {
+        let p = self.dir.join("report.json");
+        let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+    }
+    /// `fault NAME tick TICK detected_after_s SECONDS`.
+    fn fault_line(&self) -> (String, u64, f64) {
+        let l = self
+            .stdout
+            .lines()
+            .find(|l| l.starts_with("fault "))
+            .unwrap_or_else(|| panic!("no fault line:\n{}\n{}", self.stdout, self.stderr));
+        let w: Vec<&str> = l.split_whitespace().collect();
+        (
+            w[1].to_string(),
+            w[3].parse().unwrap(),
+            w[5].parse().unwrap(),
+        )
+    }
+}
+
+fn spawn(args: &[String], dir: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_floe"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(std::fs::File::create(dir.join("stdout.txt")).unwrap())
+        .stderr(std::fs::File::create(dir.join("stderr.txt")).unwrap())
+        .spawn()
+        .expect("floe starts")
+}
+
+fn finish(mut child: Child, dir: &Path, what: &str) -> Run {
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            break st;
+        }
+        if t0.elapsed().as_secs_f64() > HANG_S {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!(
+                "{what}: no end after {HANG_S} s (hang); stderr: {}",
+                std::fs::read_to_string(dir.join("stderr.txt")).unwrap_or_default()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    Run {
+        code: status.code().unwrap_or(-1),
+        stdout: std::fs::read_to_string(dir.join("stdout.txt")).unwrap_or_default(),
+        stderr: std::fs::read_to_string(dir.join("stderr.txt")).unwrap_or_default(),
+        dir: dir.join("run"),
+    }
+}
+
+fn run_args(scenario: &Path, dir: &Path, extra: &[&str]) -> Vec<String> {
+    let mut a: Vec<String> = vec![
+        "run".into(),
+        scenario.display().to_string(),
+        "--quiet".into(),
+        "--out".into(),
+        dir.join("run").display().to_string(),
+    ];
+    a.extend(extra.iter().map(|s| s.to_string()));
+    a
+}
+
+fn floe_run(scenario: &Path, dir: &Path, extra: &[&str]) -> Run {
+    let child = spawn(&run_args(scenario, dir, extra), dir);
+    finish(child, dir, &format!("floe run {}", extra.join(" ")))
+}
+
+/// Reads the run directory and checks it is complete and consistent up to `ticks` complete
+/// ticks: report.json, a timeseries row per tick 0..ticks, every events.jsonl line an object
+/// with a tick below `ticks` (the clock's abort at `ticks`), and a bus.log of whole records
+/// holding the five service samples of every tick 0..ticks.
+fn check_run_dir(dir: &Path, ticks: u64) {
+    let ts = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let rows: Vec<&str> = ts.lines().skip(1).collect();
+    assert_eq!(
+        rows.len() as u64,
+        ticks,
+        "timeseries rows in {}",
+        dir.display()
+    );
+    for (i, r) in rows.iter().enumerate() {
+        let t: u64 = r.split(',').next().unwrap().parse().unwrap();
+        assert_eq!(t, i as u64, "timeseries row {i}");
+    }
+    let ev = std::fs::read_to_string(dir.join("events.jsonl")).unwrap();
+    for l in ev.lines() {
+        let v: Value =
+            serde_json::from_str(l).unwrap_or_else(|e| panic!("events.jsonl `{l}`: {e}"));
+        assert!(
+            v["tick"].as_u64().unwrap() <= ticks,
+            "event beyond the end: {l}"
+        );
+    }
+    let log = std::fs::read(dir.join("bus.log")).unwrap();
+    assert_eq!(&log[..8], b"FLOEBUS1");
+    let mut at = 8;
+    let u64_at = |b: &[u8], i: usize| u64::from_le_bytes(b[i..i + 8].try_into().unwrap());
+    let mut per_tick: std::collections::BTreeMap<u64, BTreeSet<String>> = Default::default();
+    while at < log.len() {
+        assert!(at + 8 <= log.len(), "bus.log: partial record at byte {at}");
+        let tick = u64_at(&log, at);
+        at += 8;
+        let mut parts = Vec::new();
+        for _ in 0..3 {
+            assert!(at + 8 <= log.len(), "bus.log: partial length at byte {at}");
+            let n = u64_at(&log, at) as usize;
+            at += 8;
+            assert!(at + n <= log.len(), "bus.log: partial field at byte {at}");
+            parts.push(log[at..at + n].to_vec());
+            at += n;
+        }
+        per_tick
+            .entry(tick)
+            .or_default()
+            .insert(String::from_utf8(parts[0].clone()).unwrap());
+    }
+    assert_eq!(per_tick.len() as u64, ticks, "bus.log ticks");
+    let want: BTreeSet<String> = TOPICS.iter().map(|s| s.to_string()).collect();
+    for (i, (t, keys)) in per_tick.iter().enumerate() {
+        assert_eq!(*t, i as u64, "bus.log tick order");
+        assert_eq!(keys, &want, "bus.log samples of tick {t}");
+    }
+}
+
+fn splitmix64(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// 20 trials: SIGKILL and SIGSTOP of each service, twice each, at seeded random ticks.
+#[test]
+fn killed_or_frozen_services_end_the_run_within_the_bound_naming_service_and_tick() {
+    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let base = scratch("trials");
+    let scenario = short_scenario(&base);
+    let mut x = 20_201_217_u64;
+    let mut table = Vec::new();
+    for trial in 0..20 {
+        let service = SERVICES[trial % 5];
+        let kill = (trial / 5) % 2 == 0;
+        x = splitmix64(x);
+        let at = 20 + x % 1200;
+        let dir = base.join(format!("t{trial:02}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let fault = format!("{service}@{at}");
+        let tt = TICK_TIMEOUT_S.to_string();
+        let r = floe_run(
+            &scenario,
+            &dir,
+            &[
+                if kill { "--kill" } else { "--stop" },
+                &fault,
+                "--tick-timeout",
+                &tt,
+            ],
+        );
+        let what = format!(
+            "trial {trial}: {} {fault}",
+            if kill { "SIGKILL" } else { "SIGSTOP" }
+        );
+        assert_eq!(r.code, 1, "{what}: {}", r.stderr);
+        let (name, fault_tick, detected) = r.fault_line();
+        assert_eq!(name, service, "{what}");
+        assert!(fault_tick >= at, "{what}: injected at {fault_tick}");
+        let report = r.report();
+        let ticks = report["ticks"].as_u64().unwrap();
+        let error = report["error"].as_str().unwrap_or_default().to_string();
+        assert!(
+            error.contains(&format!("`{service}`")) && error.contains(&format!("at tick {ticks}"))
+                || error.contains(&format!("`{service}` did not answer tick {ticks} ")),
+            "{what}: error does not name the service and the tick {ticks}: {error}"
+        );
+        if kill {
+            assert!(
+                error.contains("exited at tick") || error.contains("lost liveliness"),
+                "{what}: {error}"
+            );
+            assert!(
+                detected < KILL_BOUND_S,
+                "{what}: detected after {detected} s (bound {KILL_BOUND_S} s)"
+            );
+        } else {
+            assert!(
+                error.contains(&format!("within {TICK_TIMEOUT_S:.1} s (tick timeout)")),
+                "{what}: {error}"
+            );
+            assert!(
+                detected < TICK_TIMEOUT_S + STOP_SLACK_S,
+                "{what}: detected after {detected} s (tick timeout {TICK_TIMEOUT_S} s)"
+            );
+        }
+        assert!(
+            (fault_tick..TICKS).contains(&ticks),
+            "{what}: ended after {ticks} ticks"
+        );
+        assert_eq!(
+            report["outcome"].as_str().unwrap(),
+            format!("aborted: loss of contact with {service}: {error}"),
+            "{what}"
+        );
+        assert_eq!(report["abort_reason"], "LossOfContact", "{what}");
+        check_run_dir(&r.dir, ticks);
+        let events = std::fs::read_to_string(r.dir.join("events.jsonl")).unwrap();
+        let last: Value = serde_json::from_str(events.lines().last().unwrap()).unwrap();
+        assert_eq!(last["kind"], "abort", "{what}");
+        assert_eq!(last["source"], "clock", "{what}");
+        assert_eq!(last["tick"].as_u64(), Some(ticks), "{what}");
+        table.push(format!(
+            "{what}: fault at tick {fault_tick}, ended at tick {ticks}, detected after {detected:.3} s"
+        ));
+    }
+    eprintln!("{}", table.join("\n"));
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// Garbage, truncated, oversized and wrong-version samples on every service topic end the run
+/// with a typed error naming the sender, the topic and the tick; nothing panics or hangs.
+#[test]
+fn bad_samples_on_every_topic_end_the_run_naming_sender_topic_and_tick() {
+    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let base = scratch("bad");
+    let scenario = short_scenario(&base);
+    let kinds = [
+        ("garbage", ""),
+        ("truncated", "truncated"),
+        ("oversized", "exceeds the 1048576-byte limit"),
+        ("version", "schema version 2, this build speaks version 1"),
+    ];
+    for (i, topic) in TOPICS.iter().enumerate() {
+        for (j, (kind, detail)) in kinds.iter().enumerate() {
+            let dir = base.join(format!("{i}{j}"));
+            std::fs::create_dir_all(&dir).unwrap();
+            let inj = format!("{kind}:{topic}@100");
+            let r = floe_run(&scenario, &dir, &["--inject", &inj]);
+            assert_eq!(r.code, 1, "{inj}: {}", r.stderr);
+            assert!(!r.stderr.contains("panicked"), "{inj}: {}", r.stderr);
+            let report = r.report();
+            let error = report["error"].as_str().unwrap_or_default();
+            let (p, t) = topic.split_once('/').unwrap();
+            let ticks = report["ticks"].as_u64().unwrap();
+            let want = format!("bad sample from `{p}` on topic `{t}` at tick {ticks}: ");
+            assert!(
+                error.starts_with(&want) && error.contains(detail),
+                "{inj}: `{error}` is not `{want}…{detail}…`"
+            );
+            assert!((100..TICKS).contains(&ticks), "{inj}: {ticks} ticks");
+            assert_eq!(report["outcome"], format!("failed: {error}"), "{inj}");
+            check_run_dir(&r.dir, ticks);
+        }
+    }
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// Foreign and repeated samples on every topic (and on the clock's) are rejected and counted,
+/// and the digest is the clean in-process run's.
+#[test]
+fn foreign_noise_on_every_topic_keeps_the_clean_digest() {
+    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let base = scratch("noise");
+    let scenario = short_scenario(&base);
+    let clean_dir = base.join("clean");
+    std::fs::create_dir_all(&clean_dir).unwrap();
+    let clean = floe_run(&scenario, &clean_dir, &["--in-process"]);
+    assert_eq!(clean.code, 0, "{}", clean.stderr);
+    let clean_digest = clean.report()["digest"].as_str().unwrap().to_string();
+
+    let mut inj: Vec<String> = Vec::new();
+    for (i, topic) in TOPICS.iter().chain(["clock/step"].iter()).enumerate() {
+        let t0 = 60 + 150 * i as u64;
+        let mut kinds = vec!["foreign-session", "unknown-sender", "mismatch", "replay"];
+        if *topic != "clock/step" {
+            // A well-formed envelope for tick 0 on the clock's key carries no grant: it is a
+            // bad sample to every participant (see the README table), not noise.
+            kinds.push("stale");
+        }
+        for (j, k) in kinds.iter().enumerate() {
+            inj.push(format!("{k}:{topic}@{}", t0 + 20 * j as u64));
+        }
+    }
+    inj.push("flood:controller/command@1000".into());
+    let mut args: Vec<&str> = Vec::new();
+    for i in &inj {
+        args.extend(["--inject", i.as_str()]);
+    }
+    let dir = base.join("noisy");
+    std::fs::create_dir_all(&dir).unwrap();
+    let r = floe_run(&scenario, &dir, &args);
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    let report = r.report();
+    assert_eq!(
+        report["digest"].as_str().unwrap(),
+        clean_digest,
+        "foreign noise changed the digest"
+    );
+    let rej = &report["rejected_samples"];
+    let n = |k: &str| rej[k].as_u64().unwrap();
+    // The clock skips its own key before decoding, so what is sent on `clock/step` is counted
+    // only by the participants (as ignored); the five service topics and the flood count here.
+    assert!(n("foreign_session") >= 5 + 1000, "{rej}");
+    assert!(n("unknown_sender") >= 6 + 1000, "{rej}");
+    assert!(n("mismatched_key") >= 5, "{rej}");
+    // 5 stale envelopes, and two replays on each of the 5 service topics.
+    assert!(n("stale") + n("duplicates") >= 5 + 10, "{rej}");
+    check_run_dir(&r.dir, TICKS);
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// The (local address, remote address, state) of every socket of `pids`, from /proc/net.
+fn sockets_of(pids: &[u32]) -> Vec<(String, String, String, String)> {
+    let mut inodes = BTreeSet::new();
+    for pid in pids {
+        let Ok(fds) = std::fs::read_dir(format!("/proc/{pid}/fd")) else {
+            continue;
+        };
+        for fd in fds.flatten() {
+            if let Ok(l) = std::fs::read_link(fd.path()) {
+                let l = l.display().to_string();
+                if let Some(i) = l.strip_prefix("socket:[").and_then(|s| s.strip_suffix(']')) {
+                    inodes.insert(i.to_string());
+                }
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for proto in ["tcp", "tcp6", "udp", "udp6"] {
+        let Ok(text) = std::fs::read_to_string(format!("/proc/net/{proto}")) else {
+            continue;
+        };
+        for l in text.lines().skip(1) {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            if w.len() > 9 && inodes.contains(w[9]) {
+                out.push((
+                    proto.to_string(),
+                    w[1].to_string(),
+                    w[2].to_string(),
+                    w[3].to_string(),
+                ));
+            }
+        }
+    }
+    out
+}
+
+/// True for 127.0.0.0/8, ::1 and ::ffff:127.x in /proc/net hex notation.
+fn loopback(hex_addr: &str) -> bool {
+    let ip = hex_addr.split(':').next().unwrap();
+    match ip.len() {
+        8 => ip.ends_with("7F"),
+        32 => {
+            ip == "00000000000000000000000001000000"
+                || (ip.starts_with("0000000000000000FFFF0000") && ip.ends_with("7F"))
+        }
+        _ => false,
+    }
+}
+
+fn children_of(pid: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(p) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        if let Ok(stat) = std::fs::read_to_string(format!("/proc/{p}/stat")) {
+            // pid (comm) state ppid …; comm may hold spaces, so split after the last ')'.
+            let after = &stat[stat.rfind(')').unwrap_or(0) + 1..];
+            let ppid: u32 = after
+                .split_whitespace()
+                .nth(1)
+                .and_then(|s| s.parse().ok())
+                .unwrap_or(0);
+            if ppid == pid {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// A default run (no Zenoh config) listens on the loopback only and opens no UDP socket:
+/// inspected on the six live processes while the run is held by a frozen plant.
+#[test]
+fn a_default_run_listens_on_the_loopback_only_and_does_not_scout() {
+    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let base = scratch("loopback");
+    let scenario = short_scenario(&base);
+    let child = spawn(
+        &run_args(
+            &scenario,
+            &base,
+            &["--stop", "plant@300", "--tick-timeout", "5"],
+        ),
+        &base,
+    );
+    let pid = child.id();
+    let t0 = Instant::now();
+    let mut seen = Vec::new();
+    let mut procs = 0;
+    while t0.elapsed() < Duration::from_secs(30) {
+        let kids = children_of(pid);
+        let rows = std::fs::read_to_string(base.join("run/timeseries.csv"))
+            .map(|t| t.lines().count())
+            .unwrap_or(0);
+        if kids.len() == 5 && rows > 250 {
+            let mut all = kids.clone();
+            all.push(pid);
+            procs = all.len();
+            seen = sockets_of(&all);
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let r = finish(child, &base, "loopback run");
+    assert_eq!(
+        procs, 6,
+        "did not see the clock and five services: {}",
+        r.stderr
+    );
+    let listening: Vec<_> = seen
+        .iter()
+        .filter(|(p, _, _, st)| p.starts_with("tcp") && st == "0A")
+        .collect();
+    assert!(
+        listening.len() >= 6,
+        "expected a listening socket per process: {seen:?}"
+    );
+    for (proto, local, remote, st) in &seen {
+        assert!(
+            proto.starts_with("tcp"),
+            "a {proto} socket {local} (multicast scouting must be off)"
+        );
+        assert!(
+            loopback(local),
+            "{proto} {local} (state {st}) is not loopback"
+        );
+        if st != "0A" {
+            assert!(loopback(remote), "{proto} link to {remote} is not loopback");
+        }
+    }
+    assert_eq!(r.code, 1, "the frozen plant must end the run: {}", r.stderr);
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// Two runs at once on one Zenoh network (the second connects to the first's endpoint, while
+/// the first, four times as long, is running): each keeps the digest of its own clean
+/// in-process run.
+#[test]
+fn two_concurrent_runs_on_one_network_keep_their_own_digests() {
+    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let base = scratch("concurrent");
+    let long = cut_scenario(&base, 240);
+    let scenario = short_scenario(&base);
+    let mut digests = Vec::new();
+    for (seed, sc) in [("3", &long), ("4", &scenario)] {
+        let d = base.join(format!("inproc{seed}"));
+        std::fs::create_dir_all(&d).unwrap();
+        let r = floe_run(sc, &d, &["--in-process", "--seed", seed]);
+        assert_eq!(r.code, 0, "{}", r.stderr);
+        digests.push(r.report()["digest"].as_str().unwrap().to_string());
+    }
+    assert_ne!(digests[0], digests[1], "seeds 3 and 4 must differ");
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let ep = format!("tcp/127.0.0.1:{port}");
+    let (da, db) = (base.join("a"), base.join("b"));
+    std::fs::create_dir_all(&da).unwrap();
+    std::fs::create_dir_all(&db).unwrap();
+    let a = spawn(
+        &run_args(&long, &da, &["--seed", "3", "--listen", &ep]),
+        &da,
+    );
+    // The second run joins once the first one's clock is up (its services are computing).
+    let t0 = Instant::now();
+    while !std::fs::read_to_string(da.join("run/timeseries.csv"))
+        .map(|t| t.lines().count() > 2)
+        .unwrap_or(false)
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "run a did not start"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let b = spawn(
+        &run_args(&scenario, &db, &["--seed", "4", "--connect", &ep]),
+        &db,
+    );
+    let rb = finish(b, &db, "run b");
+    let a_still_running = std::fs::read_to_string(da.join("run/timeseries.csv"))
+        .map(|t| (t.lines().count() as u64) < 6001)
+        .unwrap_or(false);
+    let ra = finish(a, &da, "run a");
+    assert!(
+        a_still_running,
+        "run a ended before run b: the runs did not overlap"
+    );
+    assert_eq!(ra.code, 0, "{}", ra.stderr);
+    assert_eq!(rb.code, 0, "{}", rb.stderr);
+    let (pa, pb) = (ra.report(), rb.report());
+    assert_eq!(pa["digest"].as_str().unwrap(), digests[0]);
+    assert_eq!(pb["digest"].as_str().unwrap(), digests[1]);
+    let _ = std::fs::remove_dir_all(&base);
+}
