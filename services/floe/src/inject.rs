@@ -85,17 +85,20 @@ impl std::str::FromStr for Injection {
     }
 }
 
+/// The last sample seen on one key, filled by its subscriber: (key, sample, subscriber).
+type Seen = (
+    String,
+    Arc<Mutex<Option<Vec<u8>>>>,
+    zenoh::pubsub::Subscriber<()>,
+);
+
 /// The foreign peer.
 pub struct Injector {
     session: zenoh::Session,
     session_id: String,
     pending: Vec<Injection>,
     /// The last real sample seen on each replayed key (filled by subscribers).
-    seen: Vec<(
-        String,
-        Arc<Mutex<Option<Vec<u8>>>>,
-        zenoh::pubsub::Subscriber<()>,
-    )>,
+    seen: Vec<Seen>,
     /// How many samples it published.
     pub published: u64,
 }
