@@ -147,7 +147,7 @@ fn service_inner(a: &ServiceArgs) -> Result<i32> {
     let base = a.scenario.parent().unwrap_or(Path::new(".")).to_path_buf();
     let session = a.bus.session.clone().context("--session is required")?;
     if a.name == services::RECORDER {
-        return recorder_service(&a, &s, &base, &session);
+        return recorder_service(a, &s, &base, &session);
     }
     let mut part = services::build(&s, &base, &a.name)?;
     let roster = services::roster(services::observers(!a.no_recorder));
