@@ -240,15 +240,23 @@ fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -
     // Exit status as the services': 1 when the bus run failed (or, with
     // --exit-with-mission, the mission ended aborted), else 0.
     match r {
-        Ok(exit) if exit.failure.is_some() => Ok(1),
-        Ok(_) => {
+        Ok(exit) => {
             eprintln!(
                 "floe: recorder: {} ticks in {}",
                 stats.ticks,
                 dir.join(RECORDING).display()
             );
+            if let Some(f) = &exit.failure {
+                eprintln!("floe: recorder: the run failed: {f}");
+                return Ok(1);
+            }
             match watch.as_ref().and_then(|w| w.final_phase()) {
-                Some((_, floe_schemas::MissionPhase::Abort)) => Ok(1),
+                Some((tick, floe_schemas::MissionPhase::Abort)) => {
+                    eprintln!(
+                        "floe: recorder: the run finished with the mission aborted (phase Abort at tick {tick})"
+                    );
+                    Ok(1)
+                }
                 _ => Ok(0),
             }
         }
@@ -418,6 +426,10 @@ const FILE_BUFFER_B: usize = 1 << 20;
 
 /// How often the files are flushed while a run goes [s of wall time].
 const FLUSH_EVERY_S: f64 = 0.25;
+
+/// ... and every this many ticks (1 s of sim time at Δt = 0.04 s), so a run that stalls (a frozen
+/// participant, until the tick timeout) has its files on disk up to a few ticks before the stall.
+const FLUSH_EVERY_TICKS: u64 = 25;
 
 impl RunWriter {
     pub fn create(dir: &Path, s: &Scenario, progress: bool) -> Result<RunWriter> {
@@ -646,9 +658,12 @@ impl TickSink for RunWriter {
         if let Err(e) = self.absorb(tick, samples) {
             eprintln!("floe: recording tick {tick}: {e:#}");
         }
-        // Written as the run goes: flushed every FLUSH_EVERY_S and at the last tick (and by
-        // `floe run` when the run ends for any reason), not every tick.
-        if self.last_flush.elapsed().as_secs_f64() > FLUSH_EVERY_S || tick == self.last_tick {
+        // Written as the run goes: flushed every FLUSH_EVERY_S, every FLUSH_EVERY_TICKS and at
+        // the last tick (and by `floe run` when the run ends for any reason), not every tick.
+        if self.last_flush.elapsed().as_secs_f64() > FLUSH_EVERY_S
+            || tick.is_multiple_of(FLUSH_EVERY_TICKS)
+            || tick == self.last_tick
+        {
             self.last_flush = Instant::now();
             self.flush();
         }

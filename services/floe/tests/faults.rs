@@ -476,7 +476,8 @@ fn children_of(pid: u32) -> Vec<u32> {
 }
 
 /// A default run (no Zenoh config) listens on the loopback only and opens no UDP socket:
-/// inspected on the six live processes while the run is held by a frozen plant.
+/// inspected on the seven live processes (the clock, the five services and the recorder) while
+/// the run is held by a frozen plant.
 #[test]
 fn a_default_run_listens_on_the_loopback_only_and_does_not_scout() {
     let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -499,7 +500,7 @@ fn a_default_run_listens_on_the_loopback_only_and_does_not_scout() {
         let rows = std::fs::read_to_string(base.join("run/timeseries.csv"))
             .map(|t| t.lines().count())
             .unwrap_or(0);
-        if kids.len() == 5 && rows > 250 {
+        if kids.len() == 6 && rows > 250 {
             let mut all = kids.clone();
             all.push(pid);
             procs = all.len();
@@ -510,8 +511,8 @@ fn a_default_run_listens_on_the_loopback_only_and_does_not_scout() {
     }
     let r = finish(child, &base, "loopback run");
     assert_eq!(
-        procs, 6,
-        "did not see the clock and five services: {}",
+        procs, 7,
+        "did not see the clock, the five services and the recorder: {}",
         r.stderr
     );
     let listening: Vec<_> = seen
