@@ -116,6 +116,11 @@ pub struct IceGrid {
     cols: usize,
     draft_m: Vec<f64>,
     outside: OutsidePolicy,
+    /// 1 / `spacing_m` when that is exact ([`exact_recip`]), for the lookups.
+    inv_spacing_m: Option<f64>,
+    /// (rows − 1) and (cols − 1) as f64, the largest fractional indices.
+    last_row: f64,
+    last_col: f64,
 }
 
 /// A located position inside a grid cell.
@@ -180,6 +185,9 @@ impl IceGrid {
             cols,
             draft_m,
             outside,
+            inv_spacing_m: exact_recip(spacing_m),
+            last_row: (rows - 1) as f64,
+            last_col: (cols - 1) as f64,
         })
     }
 
@@ -227,23 +235,41 @@ impl IceGrid {
 
     /// Fractional index along one axis, snapped to the node within 1e-9 of a cell so that
     /// lookups at node coordinates are exact; `None` outside [0, count − 1].
-    fn axis(x: f64, origin: f64, h: f64, count: usize) -> Option<(usize, f64)> {
-        let mut f = (x - origin) / h;
-        let r = f.round();
+    ///
+    /// Bit-for-bit the same as `f = (x − origin) / h; r = f.round(); …; i = f.floor()`, without
+    /// the calls into libm that `round` and `floor` are on the x86-64 baseline (no SSE4.1):
+    /// the division is a multiplication when 1/h is an exact power of two ([`exact_recip`]:
+    /// both give the correctly rounded value of the same real number), rounding goes through
+    /// [`round_half_away`], and `f as usize` is `floor` for the f ≥ 0 that pass the range test.
+    /// `last` is `(count − 1) as f64`, cached by the grid.
+    fn axis(
+        x: f64,
+        origin: f64,
+        h: f64,
+        inv_h: Option<f64>,
+        count: usize,
+        last: f64,
+    ) -> Option<(usize, f64)> {
+        let mut f = match inv_h {
+            Some(s) => (x - origin) * s,
+            None => (x - origin) / h,
+        };
+        let r = round_half_away(f);
         if (f - r).abs() < 1e-9 {
             f = r;
         }
-        let last = (count - 1) as f64;
         if !(0.0..=last).contains(&f) {
             return None;
         }
-        let i = (f.floor() as usize).min(count - 2);
+        // 0 ≤ f ≤ count − 1 < 2⁶³: truncation through i64 is floor and cheaper than `as usize`.
+        let i = (f as i64 as usize).min(count - 2);
         Some((i, f - i as f64))
     }
 
     fn locate(&self, n: f64, e: f64) -> Option<Cell> {
-        let (i, tx) = Self::axis(n, self.origin_n_m, self.spacing_m, self.rows)?;
-        let (j, ty) = Self::axis(e, self.origin_e_m, self.spacing_m, self.cols)?;
+        let (h, inv_h) = (self.spacing_m, self.inv_spacing_m);
+        let (i, tx) = Self::axis(n, self.origin_n_m, h, inv_h, self.rows, self.last_row)?;
+        let (j, ty) = Self::axis(e, self.origin_e_m, h, inv_h, self.cols, self.last_col)?;
         Some(Cell { i, j, tx, ty })
     }
 
@@ -302,6 +328,35 @@ impl IceGrid {
                 OutsidePolicy::Error => Err(self.outside_err(n, e)),
             },
         }
+    }
+}
+
+/// 1/h when h is a power of two whose reciprocal is a normal number (then x / h and x · (1/h)
+/// are the correctly rounded values of the same real number, so they are bit-identical);
+/// `None` otherwise (divide).
+fn exact_recip(h: f64) -> Option<f64> {
+    const MANTISSA: u64 = (1 << 52) - 1;
+    let r = 1.0 / h;
+    (h.is_normal() && h.to_bits() & MANTISSA == 0 && r.is_normal()).then_some(r)
+}
+
+/// `f.round()` (half away from zero, sign kept: round(−0.3) = −0) without a libm call for
+/// |f| < 2⁵², where `f as i64` truncates exactly and f − trunc(f) and trunc(f) ± 1 are exact;
+/// larger (or non-finite) values go to `round`.
+fn round_half_away(f: f64) -> f64 {
+    if f.abs() < 4_503_599_627_370_496.0 {
+        let t = f as i64 as f64;
+        let d = f - t;
+        let r = if d >= 0.5 {
+            t + 1.0
+        } else if d <= -0.5 {
+            t - 1.0
+        } else {
+            t
+        };
+        r.copysign(f)
+    } else {
+        f.round()
     }
 }
 
@@ -568,6 +623,100 @@ mod tests {
             }
         }
         IceGrid::new(10.0, -4.0, 2.0, 3, 4, d, outside).unwrap()
+    }
+
+    /// The axis lookup as first written (divide, `round`, `floor`): the reference that
+    /// [`IceGrid::axis`] must reproduce bit for bit.
+    fn axis_reference(x: f64, origin: f64, h: f64, count: usize) -> Option<(usize, f64)> {
+        let mut f = (x - origin) / h;
+        let r = f.round();
+        if (f - r).abs() < 1e-9 {
+            f = r;
+        }
+        let last = (count - 1) as f64;
+        if !(0.0..=last).contains(&f) {
+            return None;
+        }
+        let i = (f.floor() as usize).min(count - 2);
+        Some((i, f - i as f64))
+    }
+
+    /// Values around the awkward places: zeros of both signs, halves, near-integers within
+    /// and beyond the 1e-9 snap, 2⁵² and beyond, non-finite, and a deterministic scatter.
+    fn awkward_values() -> Vec<f64> {
+        let mut v = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            -1.5,
+            2.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+            4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            -4_503_599_627_370_497.0,
+            1e300,
+            -1e300,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE * 0.5,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        for k in -40..=840 {
+            let n = f64::from(k) * 0.5;
+            for d in [0.0, 1e-10, -1e-10, 9.9e-10, 1.1e-9, 1e-12, 0.25, 0.5, 0.75] {
+                v.push(n + d);
+                v.push(n - d);
+            }
+        }
+        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+        for _ in 0..20_000 {
+            x = crate::rng::splitmix64(x);
+            v.push((x >> 11) as f64 / (1u64 << 53) as f64 * 500.0 - 75.0);
+        }
+        v
+    }
+
+    #[test]
+    fn round_half_away_is_round_bit_for_bit() {
+        for f in awkward_values() {
+            let (a, b) = (round_half_away(f), f.round());
+            assert!(
+                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+                "{f:e}: {a:e} vs {b:e}"
+            );
+        }
+    }
+
+    /// The lookup's axis (multiplication by an exact 1/h, no libm) equals the reference, bits
+    /// of the fraction included, for power-of-two spacings (multiply) and others (divide).
+    #[test]
+    fn axis_matches_reference_bit_for_bit() {
+        for (origin, h) in [
+            (-50.0, 0.5),
+            (10.0, 2.0),
+            (-4.0, 0.3),
+            (0.0, 1.0),
+            (3.0, 0.125),
+        ] {
+            let inv_h = exact_recip(h);
+            assert_eq!(inv_h.is_some(), h != 0.3, "h = {h}");
+            for x in awkward_values() {
+                let x = origin + x * h;
+                for count in [2, 3, 801] {
+                    let a = IceGrid::axis(x, origin, h, inv_h, count, (count - 1) as f64);
+                    let b = axis_reference(x, origin, h, count);
+                    assert_eq!(
+                        a.map(|(i, t)| (i, t.to_bits())),
+                        b.map(|(i, t)| (i, t.to_bits())),
+                        "x = {x:e}, origin {origin}, h {h}, count {count}"
+                    );
+                }
+            }
+        }
     }
 
     /// Bilinear interpolation returns node values exactly at every node.
