@@ -73,7 +73,24 @@ pub fn clearance(
     t_s: f64,
     ice_drift_ne_mps: [f64; 2],
 ) -> Result<Clearance, (IceError, f64)> {
+    clearance_probed(ice, hull, eta, trig, t_s, ice_drift_ne_mps, None).map(|(c, _)| c)
+}
+
+/// [`clearance`], and the draft at the lookup position `probe` = [N, E] \[m\] (drift already
+/// subtracted) when one of the hull points was looked up at exactly that position (same bits:
+/// the same lookup, hence the same value); `None` when none was. The plant probes the CO's
+/// own draft lookup this way, which the hull point x = 0 usually makes already.
+pub(crate) fn clearance_probed(
+    ice: &IceField,
+    hull: &HullConfig,
+    eta: &Vector6<f64>,
+    trig: &EulerTrig,
+    t_s: f64,
+    ice_drift_ne_mps: [f64; 2],
+    probe: Option<[f64; 2]>,
+) -> Result<(Clearance, Option<f64>), (IceError, f64)> {
     let (sn, se) = (ice_drift_ne_mps[0] * t_s, ice_drift_ne_mps[1] * t_s);
+    let mut probed = None;
     let mut best = Clearance {
         clearance_m: f64::INFINITY,
         point: 0,
@@ -82,7 +99,13 @@ pub fn clearance(
     };
     for (k, &x) in hull.contact_points_x_m.iter().enumerate() {
         let p = hull_point_ned(eta, trig, x);
-        let draft = ice.draft_at(p[0] - sn, p[1] - se).map_err(|e| (e, x))?;
+        let (n, e) = (p[0] - sn, p[1] - se);
+        let draft = ice.draft_at(n, e).map_err(|err| (err, x))?;
+        if let Some([pn, pe]) = probe {
+            if probed.is_none() && n.to_bits() == pn.to_bits() && e.to_bits() == pe.to_bits() {
+                probed = Some(draft);
+            }
+        }
         let c = p[2] - hull.radius_m - draft;
         if c < best.clearance_m {
             best = Clearance {
@@ -93,7 +116,7 @@ pub fn clearance(
             };
         }
     }
-    Ok(best)
+    Ok((best, probed))
 }
 
 /// Speed and impact angle of hull point `x_p` for body velocity ν, against the ice

@@ -325,6 +325,12 @@ impl Plant {
         let mut energy_j = 0.0;
         let mut collisions = Vec::new();
         let mut substeps = Vec::with_capacity(cfg.substeps as usize);
+        // The CO's draft lookup position at time t (as the tick end computes it below).
+        let co_lookup = |eta: &Vector6<f64>, t: f64| [eta[0] - drift[0] * t, eta[1] - drift[1] * t];
+        // The contact check of the state that ends up published: the tick end's check has the
+        // same arguments (state, trig, time) and is reused, with the CO's draft when a hull
+        // point was looked up at the CO's position.
+        let mut end_check: Option<(collision::Clearance, Option<f64>)> = None;
 
         if tick == 0 {
             let held = HeldInputs {
@@ -332,12 +338,21 @@ impl Plant {
                 current_ned_mps: held_current,
             };
             let d = derivative(&self.model, &eta, &nu, &held);
-            let c = collision::clearance(&self.ice, hull, &eta, &d.trig, 0.0, drift)
-                .map_err(Self::ice_err(0, "contact check".into()))?;
+            let (c, co_draft) = collision::clearance_probed(
+                &self.ice,
+                hull,
+                &eta,
+                &d.trig,
+                0.0,
+                drift,
+                Some(co_lookup(&eta, 0.0)),
+            )
+            .map_err(Self::ice_err(0, "contact check".into()))?;
             if c.clearance_m <= 0.0 {
                 collisions.push(self.event(0, 0.0, &eta, &nu, c)?);
                 in_contact = true;
             }
+            end_check = Some((c, co_draft));
             last = Some((held, d));
         } else {
             let t0 = (tick - 1) as f64 * cfg.dt_s;
@@ -411,8 +426,17 @@ impl Plant {
                 } else {
                     t0 + f64::from(j + 1) * h
                 };
-                let c = collision::clearance(&self.ice, hull, &eta1, &d1.trig, t_end, drift)
-                    .map_err(Self::ice_err(tick, "contact check".into()))?;
+                let last_substep = j + 1 == cfg.substeps;
+                let (c, co_draft) = collision::clearance_probed(
+                    &self.ice,
+                    hull,
+                    &eta1,
+                    &d1.trig,
+                    t_end,
+                    drift,
+                    last_substep.then(|| co_lookup(&eta1, t_end)),
+                )
+                .map_err(Self::ice_err(tick, "contact check".into()))?;
                 if !in_contact && c.clearance_m <= 0.0 {
                     collisions.push(self.refine_contact(tick, t_start, &eta, &nu, &held, &k1)?);
                     in_contact = true;
@@ -427,6 +451,9 @@ impl Plant {
                     nu_dot: arr(&d1.nu_dot),
                     accel_body_mps2: accel_body(&nu1, &d1.nu_dot),
                 });
+                if last_substep {
+                    end_check = Some((c, co_draft));
+                }
                 eta = eta1;
                 nu = nu1;
                 last = Some((held, d1));
@@ -435,14 +462,18 @@ impl Plant {
 
         let t_s = tick as f64 * cfg.dt_s;
         let (sn, se) = (drift[0] * t_s, drift[1] * t_s);
-        let ice_draft_m = self
-            .ice
-            .draft_at(eta[0] - sn, eta[1] - se)
-            .map_err(|source| PlantError::Ice {
-                tick,
-                what: "the vehicle (CO)".into(),
-                source,
-            })?;
+        let (clearance, co_draft) = end_check.expect("contact checked in every tick");
+        let ice_draft_m = match co_draft {
+            Some(t) => t,
+            None => self
+                .ice
+                .draft_at(eta[0] - sn, eta[1] - se)
+                .map_err(|source| PlantError::Ice {
+                    tick,
+                    what: "the vehicle (CO)".into(),
+                    source,
+                })?,
+        };
         let draft_ahead_m = match cfg.draft_ahead_distance_m {
             Some(d) => Some(
                 self.ice
@@ -456,8 +487,6 @@ impl Plant {
             None => None,
         };
         let (_, d) = last.expect("derivative computed in every tick");
-        let clearance = collision::clearance(&self.ice, hull, &eta, &d.trig, t_s, drift)
-            .map_err(Self::ice_err(tick, "contact check".into()))?;
         let energy_total_j = self.energy_total_j + energy_j;
         let out = PlantOutputs {
             tick,

@@ -418,3 +418,48 @@ fn draft_ahead_is_reported_when_configured() {
     let o = p.step(0, &STOP).unwrap();
     assert!((o.draft_ahead_m.unwrap() - (2.0 + 0.1 * 30.0)).abs() < 1e-12);
 }
+
+/// The tick's published contact check and CO draft are those of its last sub-step's state
+/// (the plant reuses that sub-step's lookups): they equal, bit for bit, a fresh
+/// `collision::clearance` at the published pose with exact trig and a fresh `draft_at` of the
+/// CO, with and without ice drift, with and without a hull point at the CO, and from N = 0
+/// exactly (where a hull point at x = 0 may give −0 + 0 = +0, a different lookup position).
+#[test]
+fn published_clearance_and_draft_equal_fresh_lookups() {
+    let field = generate(&small_ice(3)).unwrap().field;
+    for (drift, points, start) in [
+        ([0.0, 0.0], vec![0.8, 0.0, -0.8], [10.0, 0.0, 4.0]),
+        ([0.05, -0.02], vec![0.8, 0.0, -0.8], [10.0, 0.0, 4.0]),
+        ([0.0, 0.0], vec![0.8, -0.8], [10.0, 0.0, 4.0]),
+        ([0.0, 0.0], vec![0.0, 0.3], [0.0, -0.0, 4.0]),
+    ] {
+        let mut cfg = PlantConfig::remus100_thesis();
+        cfg.environment.ice_drift_ne_mps = drift;
+        cfg.hull.contact_points_x_m = points;
+        let init = InitialState {
+            eta: [start[0], start[1], start[2], 0.0, 0.05, 0.6],
+            ..InitialState::thesis(start[2], &cfg)
+        };
+        let mut p = Plant::new(&cfg, field.clone(), init).unwrap();
+        for k in 0..400 {
+            let cmd = ActuatorCommand {
+                shaft_rev_s: 1.6,
+                delta_s_rad: 0.05 * (k as f64 * 0.05).sin(),
+                delta_r_rad: 0.1 * (k as f64 * 0.03).cos(),
+            };
+            let o = p.step(k, &cmd).unwrap();
+            let eta = nalgebra::Vector6::from(o.eta);
+            let trig = vehicle::EulerTrig::new(o.eta[3], o.eta[4], o.eta[5]);
+            let c = collision::clearance(p.ice(), &cfg.hull, &eta, &trig, o.t_s, drift).unwrap();
+            let (sn, se) = (drift[0] * o.t_s, drift[1] * o.t_s);
+            let t = p.ice().draft_at(o.eta[0] - sn, o.eta[1] - se).unwrap();
+            assert_eq!(
+                o.hull_clearance_m.to_bits(),
+                c.clearance_m.to_bits(),
+                "tick {k}"
+            );
+            assert_eq!(o.ice_draft_m.to_bits(), t.to_bits(), "tick {k}");
+            assert_eq!(o.altitude_m.to_bits(), (o.eta[2] - t).to_bits(), "tick {k}");
+        }
+    }
+}
