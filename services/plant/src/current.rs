@@ -58,6 +58,11 @@ impl OceanCurrent {
         ]
     }
 
+    /// Whether the current is constant (then [`OceanCurrent::advance`] changes nothing).
+    pub fn is_constant(&self) -> bool {
+        self.rng.is_none()
+    }
+
     /// Advance one tick: x ← φ x + σ√(1−φ²) w for each component (three normal draws, N, E, D).
     pub fn advance(&mut self) {
         if let Some(rng) = self.rng.as_mut() {

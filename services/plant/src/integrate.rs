@@ -58,7 +58,9 @@ pub fn derivative_with_trig(
     let v = nu.fixed_rows::<3>(0).into_owned();
     let w = nu.fixed_rows::<3>(3).into_owned();
     // Current in body axes, v_c^b = Rᵀ v_c^n.
-    let vc_b = if held.current_ned_mps == Vector3::zeros() {
+    let c = &held.current_ned_mps;
+    // (Component-wise, as `== Vector3::zeros()` compares, without the iterator.)
+    let vc_b = if c.x == 0.0 && c.y == 0.0 && c.z == 0.0 {
         Vector3::zeros()
     } else {
         r.tr_mul(&held.current_ned_mps)
@@ -116,6 +118,37 @@ pub fn rk4_substep(
         Some(k) => *k,
         None => derivative(model, eta, nu, held),
     };
+    let s = rk4_step(model, eta, nu, held, h, &k1);
+    (s.eta1, s.nu1, s.trig1())
+}
+
+/// The result of [`rk4_step`]: the end state, and what [`Rk4Step::trig1`] needs to carry the
+/// start's trig to the end by angle addition (computed only when the caller wants it).
+pub(crate) struct Rk4Step {
+    pub eta1: Vector6<f64>,
+    pub nu1: Vector6<f64>,
+    start_trig: EulerTrig,
+    d_angles: [f64; 3],
+}
+
+impl Rk4Step {
+    /// Trig of η₁'s angles by angle addition from the start's, as [`rk4_substep`] returns it.
+    pub fn trig1(&self) -> EulerTrig {
+        let [a, b, c] = self.d_angles;
+        self.start_trig.shifted(a, b, c)
+    }
+}
+
+/// [`rk4_substep`] with k1 given, leaving the end trig to [`Rk4Step::trig1`] (the plant does
+/// not need it at a tick's last sub-step, where it computes the exact `sin_cos`).
+pub(crate) fn rk4_step(
+    model: &VehicleModel,
+    eta: &Vector6<f64>,
+    nu: &Vector6<f64>,
+    held: &HeldInputs,
+    h: f64,
+    k1: &Derivative,
+) -> Rk4Step {
     let hh = 0.5 * h;
     let stage = |k: &Derivative, c: f64| {
         let trig = k1
@@ -123,14 +156,19 @@ pub fn rk4_substep(
             .shifted(c * k.eta_dot[3], c * k.eta_dot[4], c * k.eta_dot[5]);
         derivative_with_trig(model, &(nu + c * k.nu_dot), held, trig)
     };
-    let k2 = stage(&k1, hh);
+    let k2 = stage(k1, hh);
     let k3 = stage(&k2, hh);
     let k4 = stage(&k3, h);
     let s = h / 6.0;
     let d_eta = s * (k1.eta_dot + 2.0 * k2.eta_dot + 2.0 * k3.eta_dot + k4.eta_dot);
     let eta1 = eta + d_eta;
     let nu1 = nu + s * (k1.nu_dot + 2.0 * k2.nu_dot + 2.0 * k3.nu_dot + k4.nu_dot);
-    (eta1, nu1, k1.trig.shifted(d_eta[3], d_eta[4], d_eta[5]))
+    Rk4Step {
+        eta1,
+        nu1,
+        start_trig: k1.trig,
+        d_angles: [d_eta[3], d_eta[4], d_eta[5]],
+    }
 }
 
 /// Wrap an angle to (−π, π]; values already in range are returned unchanged (bit-exact).

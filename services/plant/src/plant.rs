@@ -26,7 +26,7 @@ use crate::current::OceanCurrent;
 use crate::error::PlantError;
 use crate::ice::IceField;
 use crate::integrate::{
-    derivative, derivative_with_trig, rk4_substep, wrap_pi, Derivative, HeldInputs,
+    derivative, derivative_with_trig, rk4_step, rk4_substep, wrap_pi, Derivative, HeldInputs,
 };
 use crate::rng::derive_seed;
 use crate::vehicle::{EulerTrig, VehicleModel};
@@ -311,11 +311,15 @@ impl Plant {
         let drift = cfg.environment.ice_drift_ne_mps;
         let hull = &cfg.hull;
         let h = self.h;
-        let mut current = self.current.clone();
-        if tick > 0 {
-            current.advance();
-        }
-        let held_current = Vector3::from(current.velocity_ned());
+        // The advanced current is committed with the rest; a constant current does not change
+        // (its `advance` is a no-op), so it is not copied.
+        let advanced = (tick > 0 && !self.current.is_constant()).then(|| {
+            let mut c = self.current.clone();
+            c.advance();
+            c
+        });
+        let current_ned_mps = advanced.as_ref().unwrap_or(&self.current).velocity_ned();
+        let held_current = Vector3::from(current_ned_mps);
         let mut eta = self.eta;
         let mut nu = self.nu;
         let mut act = self.act;
@@ -376,8 +380,8 @@ impl Plant {
                     act.shaft_rev_s,
                     k1.nu_r[0],
                 );
-                let (mut eta1, nu1, trig1) =
-                    rk4_substep(&self.model, &eta, &nu, &held, h, Some(&k1));
+                let step = rk4_step(&self.model, &eta, &nu, &held, h, &k1);
+                let (mut eta1, nu1) = (step.eta1, step.nu1);
                 eta1[3] = wrap_pi(eta1[3]);
                 eta1[5] = wrap_pi(eta1[5]);
                 if !(eta1.iter().all(|x| x.is_finite()) && nu1.iter().all(|x| x.is_finite())) {
@@ -402,7 +406,7 @@ impl Plant {
                 let trig1 = if j + 1 == cfg.substeps {
                     trig_of(&eta1)
                 } else {
-                    trig1
+                    step.trig1()
                 };
                 let d1 = derivative_with_trig(&self.model, &nu1, &held, trig1);
                 if !d1.nu_dot.iter().all(|x| x.is_finite()) {
@@ -508,7 +512,7 @@ impl Plant {
             propulsion_power_w: if tick == 0 { 0.0 } else { energy_j / cfg.dt_s },
             propulsion_energy_tick_j: energy_j,
             propulsion_energy_total_j: energy_total_j,
-            current_ned_mps: current.velocity_ned(),
+            current_ned_mps,
             ice_drift_ne_mps: drift,
             substeps,
         };
@@ -516,7 +520,9 @@ impl Plant {
         self.eta = eta;
         self.nu = nu;
         self.act = act;
-        self.current = current;
+        if let Some(c) = advanced {
+            self.current = c;
+        }
         self.in_contact = in_contact;
         self.energy_total_j = energy_total_j;
         self.last = last;
