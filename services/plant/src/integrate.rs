@@ -48,6 +48,7 @@ pub fn derivative(
 
 /// Evaluate the equations of motion at (η, ν) given the trig of η's Euler angles (the
 /// derivative does not depend on the position).
+#[inline]
 pub fn derivative_with_trig(
     model: &VehicleModel,
     nu: &Vector6<f64>,

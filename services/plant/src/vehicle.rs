@@ -342,6 +342,7 @@ impl VehicleModel {
 
     /// C_RB(ν)ν, equal to `c_rb_matrix(ν) * ν`:
     /// `[m ω×v + m ω×(ω×r_g), m r_g×(ω×v) + ω×(I_b ω)]`.
+    #[inline]
     pub fn coriolis_rb(&self, nu: &Vector6<f64>) -> Vector6<f64> {
         let v = nu.fixed_rows::<3>(0).into_owned();
         let w = nu.fixed_rows::<3>(3).into_owned();
@@ -353,6 +354,7 @@ impl VehicleModel {
     }
 
     /// C_A(ν_r)ν_r, equal to `c_a_matrix(ν_r) * ν_r`: `[ω × a₁, v × a₁ + ω × a₂]`.
+    #[inline]
     pub fn coriolis_added(&self, nu_r: &Vector6<f64>) -> Vector6<f64> {
         let v = nu_r.fixed_rows::<3>(0).into_owned();
         let w = nu_r.fixed_rows::<3>(3).into_owned();
