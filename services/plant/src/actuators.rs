@@ -94,6 +94,16 @@ pub fn advance(
     cmd: &ActuatorCommand,
     h: f64,
 ) -> (ActuatorState, SaturationFlags) {
+    let (target, flags) = saturate(cfg, cmd);
+    (advance_towards(cfg, state, &target, h), flags)
+}
+
+/// The saturated command (each value clamped to its limit) and which values were clamped:
+/// the first half of [`advance`], the same for every sub-step of a tick.
+pub(crate) fn saturate(
+    cfg: &ActuatorConfig,
+    cmd: &ActuatorCommand,
+) -> (ActuatorCommand, SaturationFlags) {
     let fm = cfg.fin_max_rad;
     let nm = cfg.shaft_max_rev_s;
     let flags = SaturationFlags {
@@ -101,11 +111,29 @@ pub fn advance(
         stern: cmd.delta_s_rad.abs() > fm,
         rudder: cmd.delta_r_rad.abs() > fm,
     };
+    let target = ActuatorCommand {
+        shaft_rev_s: cmd.shaft_rev_s.clamp(-nm, nm),
+        delta_s_rad: cmd.delta_s_rad.clamp(-fm, fm),
+        delta_r_rad: cmd.delta_r_rad.clamp(-fm, fm),
+    };
+    (target, flags)
+}
+
+/// The second half of [`advance`]: lag and rate limit towards the saturated command `target`
+/// (from [`saturate`]) over one sub-step.
+pub(crate) fn advance_towards(
+    cfg: &ActuatorConfig,
+    state: &ActuatorState,
+    target: &ActuatorCommand,
+    h: f64,
+) -> ActuatorState {
+    let fm = cfg.fin_max_rad;
+    let nm = cfg.shaft_max_rev_s;
     let fin_rate = Some(cfg.fin_rate_max_rad_s);
-    let next = ActuatorState {
+    ActuatorState {
         shaft_rev_s: move_towards(
             state.shaft_rev_s,
-            cmd.shaft_rev_s.clamp(-nm, nm),
+            target.shaft_rev_s,
             cfg.shaft_lag_s,
             cfg.shaft_rate_max_rev_s2,
             h,
@@ -113,7 +141,7 @@ pub fn advance(
         .clamp(-nm, nm),
         delta_s_rad: move_towards(
             state.delta_s_rad,
-            cmd.delta_s_rad.clamp(-fm, fm),
+            target.delta_s_rad,
             cfg.fin_lag_s,
             fin_rate,
             h,
@@ -121,14 +149,13 @@ pub fn advance(
         .clamp(-fm, fm),
         delta_r_rad: move_towards(
             state.delta_r_rad,
-            cmd.delta_r_rad.clamp(-fm, fm),
+            target.delta_r_rad,
             cfg.fin_lag_s,
             fin_rate,
             h,
         )
         .clamp(-fm, fm),
-    };
-    (next, flags)
+    }
 }
 
 /// Propeller thrust X_p = K_T ρ D⁴ n|n| \[N\], eq. 2.33.

@@ -360,9 +360,10 @@ impl Plant {
             last = Some((held, d));
         } else {
             let t0 = (tick - 1) as f64 * cfg.dt_s;
+            // actuators::advance per sub-step, its saturation (the same every sub-step) hoisted.
+            let (target, f) = actuators::saturate(&cfg.actuators, cmd);
             for j in 0..cfg.substeps {
-                let (a, f) = actuators::advance(&cfg.actuators, &act, cmd, h);
-                act = a;
+                act = actuators::advance_towards(&cfg.actuators, &act, &target, h);
                 sat.shaft |= f.shaft;
                 sat.stern |= f.stern;
                 sat.rudder |= f.rudder;
