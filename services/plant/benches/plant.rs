@@ -13,6 +13,10 @@
 //! same run without hashing and report steps/s and × real time, by wall clock and by the
 //! thread's CPU time (`/proc/thread-self/schedstat`, so a busy machine shows in the gap).
 //!
+//! The checksum of this workload is 396fa6f02094a270 (x86-64, glibc libm; first recorded when
+//! the bench was added, unchanged by the bit-identical optimisations that followed). A change
+//! that alters it changes results and must say so.
+//!
 //! ```text
 //! cargo bench -p floe-plant --bench plant
 //! PLANT_BENCH_STEPS=25000 PLANT_BENCH_REPS=5 cargo bench -p floe-plant --bench plant

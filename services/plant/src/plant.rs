@@ -12,8 +12,10 @@
 //! (−π, π], finiteness and pitch-limit checks, ν̇ at the sub-step end, propulsion energy
 //! (trapezoid), and the ice-contact check with bisection refinement. The Euler-angle trig of
 //! the RK4 stages and of the sub-step ends is carried by angle addition from the last exact
-//! `sin_cos` (resynchronised at every tick end), which keeps a tick at ≈ 2 µs. The truth at every
-//! sub-step end is reported for the 100 Hz IMU. Ticks must be given in order 0, 1, 2, …;
+//! `sin_cos` (resynchronised at every tick end), which keeps a tick at ≈ 2.5 µs (`benches/plant.rs`, 2-core VM). The tick end
+//! reuses the last sub-step's contact check (same state, trig and time) and, when a hull point
+//! sits at the CO, its draft lookup. The truth at every sub-step end is reported for the
+//! 100 Hz IMU. Ticks must be given in order 0, 1, 2, …;
 //! on error the plant keeps its state from before the failing tick.
 
 use nalgebra::{Vector3, Vector6};
