@@ -12,8 +12,10 @@
 //! (−π, π], finiteness and pitch-limit checks, ν̇ at the sub-step end, propulsion energy
 //! (trapezoid), and the ice-contact check with bisection refinement. The Euler-angle trig of
 //! the RK4 stages and of the sub-step ends is carried by angle addition from the last exact
-//! `sin_cos` (resynchronised at every tick end), which keeps a tick at ≈ 2 µs. The truth at every
-//! sub-step end is reported for the 100 Hz IMU. Ticks must be given in order 0, 1, 2, …;
+//! `sin_cos` (resynchronised at every tick end), which keeps a tick at ≈ 2.5 µs (`benches/plant.rs`, 2-core VM). The tick end
+//! reuses the last sub-step's contact check (same state, trig and time) and, when a hull point
+//! sits at the CO, its draft lookup. The truth at every sub-step end is reported for the
+//! 100 Hz IMU. Ticks must be given in order 0, 1, 2, …;
 //! on error the plant keeps its state from before the failing tick.
 
 use nalgebra::{Vector3, Vector6};
@@ -26,7 +28,7 @@ use crate::current::OceanCurrent;
 use crate::error::PlantError;
 use crate::ice::IceField;
 use crate::integrate::{
-    derivative, derivative_with_trig, rk4_substep, wrap_pi, Derivative, HeldInputs,
+    derivative, derivative_with_trig, rk4_step, rk4_substep, wrap_pi, Derivative, HeldInputs,
 };
 use crate::rng::derive_seed;
 use crate::vehicle::{EulerTrig, VehicleModel};
@@ -311,11 +313,15 @@ impl Plant {
         let drift = cfg.environment.ice_drift_ne_mps;
         let hull = &cfg.hull;
         let h = self.h;
-        let mut current = self.current.clone();
-        if tick > 0 {
-            current.advance();
-        }
-        let held_current = Vector3::from(current.velocity_ned());
+        // The advanced current is committed with the rest; a constant current does not change
+        // (its `advance` is a no-op), so it is not copied.
+        let advanced = (tick > 0 && !self.current.is_constant()).then(|| {
+            let mut c = self.current.clone();
+            c.advance();
+            c
+        });
+        let current_ned_mps = advanced.as_ref().unwrap_or(&self.current).velocity_ned();
+        let held_current = Vector3::from(current_ned_mps);
         let mut eta = self.eta;
         let mut nu = self.nu;
         let mut act = self.act;
@@ -325,6 +331,12 @@ impl Plant {
         let mut energy_j = 0.0;
         let mut collisions = Vec::new();
         let mut substeps = Vec::with_capacity(cfg.substeps as usize);
+        // The CO's draft lookup position at time t (as the tick end computes it below).
+        let co_lookup = |eta: &Vector6<f64>, t: f64| [eta[0] - drift[0] * t, eta[1] - drift[1] * t];
+        // The contact check of the state that ends up published: the tick end's check has the
+        // same arguments (state, trig, time) and is reused, with the CO's draft when a hull
+        // point was looked up at the CO's position.
+        let mut end_check: Option<(collision::Clearance, Option<f64>)> = None;
 
         if tick == 0 {
             let held = HeldInputs {
@@ -332,18 +344,28 @@ impl Plant {
                 current_ned_mps: held_current,
             };
             let d = derivative(&self.model, &eta, &nu, &held);
-            let c = collision::clearance(&self.ice, hull, &eta, &d.trig, 0.0, drift)
-                .map_err(Self::ice_err(0, "contact check".into()))?;
+            let (c, co_draft) = collision::clearance_probed(
+                &self.ice,
+                hull,
+                &eta,
+                &d.trig,
+                0.0,
+                drift,
+                Some(co_lookup(&eta, 0.0)),
+            )
+            .map_err(Self::ice_err(0, "contact check".into()))?;
             if c.clearance_m <= 0.0 {
                 collisions.push(self.event(0, 0.0, &eta, &nu, c)?);
                 in_contact = true;
             }
+            end_check = Some((c, co_draft));
             last = Some((held, d));
         } else {
             let t0 = (tick - 1) as f64 * cfg.dt_s;
+            // actuators::advance per sub-step, its saturation (the same every sub-step) hoisted.
+            let (target, f) = actuators::saturate(&cfg.actuators, cmd);
             for j in 0..cfg.substeps {
-                let (a, f) = actuators::advance(&cfg.actuators, &act, cmd, h);
-                act = a;
+                act = actuators::advance_towards(&cfg.actuators, &act, &target, h);
                 sat.shaft |= f.shaft;
                 sat.stern |= f.stern;
                 sat.rudder |= f.rudder;
@@ -361,8 +383,8 @@ impl Plant {
                     act.shaft_rev_s,
                     k1.nu_r[0],
                 );
-                let (mut eta1, nu1, trig1) =
-                    rk4_substep(&self.model, &eta, &nu, &held, h, Some(&k1));
+                let step = rk4_step(&self.model, &eta, &nu, &held, h, &k1);
+                let (mut eta1, nu1) = (step.eta1, step.nu1);
                 eta1[3] = wrap_pi(eta1[3]);
                 eta1[5] = wrap_pi(eta1[5]);
                 if !(eta1.iter().all(|x| x.is_finite()) && nu1.iter().all(|x| x.is_finite())) {
@@ -387,7 +409,7 @@ impl Plant {
                 let trig1 = if j + 1 == cfg.substeps {
                     trig_of(&eta1)
                 } else {
-                    trig1
+                    step.trig1()
                 };
                 let d1 = derivative_with_trig(&self.model, &nu1, &held, trig1);
                 if !d1.nu_dot.iter().all(|x| x.is_finite()) {
@@ -411,8 +433,17 @@ impl Plant {
                 } else {
                     t0 + f64::from(j + 1) * h
                 };
-                let c = collision::clearance(&self.ice, hull, &eta1, &d1.trig, t_end, drift)
-                    .map_err(Self::ice_err(tick, "contact check".into()))?;
+                let last_substep = j + 1 == cfg.substeps;
+                let (c, co_draft) = collision::clearance_probed(
+                    &self.ice,
+                    hull,
+                    &eta1,
+                    &d1.trig,
+                    t_end,
+                    drift,
+                    last_substep.then(|| co_lookup(&eta1, t_end)),
+                )
+                .map_err(Self::ice_err(tick, "contact check".into()))?;
                 if !in_contact && c.clearance_m <= 0.0 {
                     collisions.push(self.refine_contact(tick, t_start, &eta, &nu, &held, &k1)?);
                     in_contact = true;
@@ -427,6 +458,9 @@ impl Plant {
                     nu_dot: arr(&d1.nu_dot),
                     accel_body_mps2: accel_body(&nu1, &d1.nu_dot),
                 });
+                if last_substep {
+                    end_check = Some((c, co_draft));
+                }
                 eta = eta1;
                 nu = nu1;
                 last = Some((held, d1));
@@ -435,14 +469,18 @@ impl Plant {
 
         let t_s = tick as f64 * cfg.dt_s;
         let (sn, se) = (drift[0] * t_s, drift[1] * t_s);
-        let ice_draft_m = self
-            .ice
-            .draft_at(eta[0] - sn, eta[1] - se)
-            .map_err(|source| PlantError::Ice {
-                tick,
-                what: "the vehicle (CO)".into(),
-                source,
-            })?;
+        let (clearance, co_draft) = end_check.expect("contact checked in every tick");
+        let ice_draft_m = match co_draft {
+            Some(t) => t,
+            None => self
+                .ice
+                .draft_at(eta[0] - sn, eta[1] - se)
+                .map_err(|source| PlantError::Ice {
+                    tick,
+                    what: "the vehicle (CO)".into(),
+                    source,
+                })?,
+        };
         let draft_ahead_m = match cfg.draft_ahead_distance_m {
             Some(d) => Some(
                 self.ice
@@ -456,8 +494,6 @@ impl Plant {
             None => None,
         };
         let (_, d) = last.expect("derivative computed in every tick");
-        let clearance = collision::clearance(&self.ice, hull, &eta, &d.trig, t_s, drift)
-            .map_err(Self::ice_err(tick, "contact check".into()))?;
         let energy_total_j = self.energy_total_j + energy_j;
         let out = PlantOutputs {
             tick,
@@ -479,7 +515,7 @@ impl Plant {
             propulsion_power_w: if tick == 0 { 0.0 } else { energy_j / cfg.dt_s },
             propulsion_energy_tick_j: energy_j,
             propulsion_energy_total_j: energy_total_j,
-            current_ned_mps: current.velocity_ned(),
+            current_ned_mps,
             ice_drift_ne_mps: drift,
             substeps,
         };
@@ -487,7 +523,9 @@ impl Plant {
         self.eta = eta;
         self.nu = nu;
         self.act = act;
-        self.current = current;
+        if let Some(c) = advanced {
+            self.current = c;
+        }
         self.in_contact = in_contact;
         self.energy_total_j = energy_total_j;
         self.last = last;
