@@ -16,8 +16,8 @@
 //! full state vector and covariance after every step. An optimisation that keeps results
 //! bit-identical leaves both unchanged.
 //!
-//! `cargo bench -p floe-estimator --bench ekf [-- TICKS REPS]` (defaults 25,000 ticks = the
-//! 1000 s mission, 5 repetitions).
+//! `cargo bench -p floe-estimator --bench ekf [-- TICKS REPS] [thesis|aided]` (defaults
+//! 25,000 ticks = the 1000 s mission, 5 repetitions, both filters).
 
 #[allow(dead_code)]
 #[path = "../tests/ekf/common.rs"]
@@ -198,14 +198,23 @@ fn time(s: &Stream, reps: usize) {
 
 fn main() {
     // `cargo bench` passes `--bench`; numbers are ours.
-    let nums: Vec<u64> = std::env::args().filter_map(|a| a.parse().ok()).collect();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let nums: Vec<u64> = args.iter().filter_map(|a| a.parse().ok()).collect();
+    let only: Vec<&str> = args
+        .iter()
+        .filter(|a| *a == "thesis" || *a == "aided")
+        .map(String::as_str)
+        .collect();
     let ticks = nums.first().copied().unwrap_or(25_000);
     let reps = nums.get(1).copied().unwrap_or(5) as usize;
     println!("estimator step, {ticks} ticks × {reps} repetitions (best)");
     for s in [
         stream("thesis", thesis_config(), ticks),
         stream("aided", aided_config(), ticks),
-    ] {
+    ]
+    .into_iter()
+    .filter(|s| only.is_empty() || only.contains(&s.name))
+    {
         time(&s, reps);
     }
 }
