@@ -412,19 +412,19 @@ impl<const N: usize> Filter<N> {
     /// Symmetrises `P`, then checks finiteness and positive definiteness.
     fn check(&mut self, tick: u64, stage: Stage) -> Result<(), EstimatorError> {
         self.p = (self.p + self.p.transpose()) * 0.5;
-        if !self.x.iter().all(|v| v.is_finite()) {
+        if !all_finite(self.x.as_slice()) {
             return Err(EstimatorError::NonFinite {
                 tick,
                 what: format!("state estimate after the {stage}"),
             });
         }
-        if !self.p.iter().all(|v| v.is_finite()) {
+        if !all_finite(self.p.as_slice()) {
             return Err(EstimatorError::NonFinite {
                 tick,
                 what: format!("covariance after the {stage}"),
             });
         }
-        if Cholesky::new(self.p).is_none() {
+        if !positive_definite(&self.p) {
             return Err(EstimatorError::NotPositiveDefinite {
                 tick,
                 stage,
@@ -475,6 +475,60 @@ fn discretise_with_error_states<const N: usize>(
         qd[(i, i)] = e.q[j] * (-(-2.0 * bh).exp_m1()) / (2.0 * e.beta[j]);
     }
     (phi, qd)
+}
+
+/// Every value finite: the largest exponent field below the all-ones of ∞ and NaN (branch-free,
+/// so that it vectorises, unlike an early-exit `all`).
+fn all_finite(v: &[f64]) -> bool {
+    const EXP_MASK: u64 = 0x7ff0_0000_0000_0000;
+    v.iter().fold(0, |acc, x| acc.max(x.to_bits() & EXP_MASK)) != EXP_MASK
+}
+
+/// `Cholesky::new(*p).is_some()`, decided faster: the same left-looking factorisation of the
+/// lower triangle, with the same arithmetic (`m_rj − l_jk m_rk`, then `√d`, then `/ √d`) but
+/// skipping the columns `k` with `l_jk = 0`. With finite values, a skipped term `0 · m_rk` is
+/// a signed zero, which leaves every non-zero value unchanged, so every pivot `d_j` has the
+/// value nalgebra computes (a zero pivot possibly with another sign, rejected either way):
+/// "all pivots > 0" here is nalgebra's answer. Any other outcome (a pivot ≤ 0 or NaN, or a
+/// non-finite value on the way) is settled by nalgebra's own factorisation.
+fn positive_definite<const N: usize>(p: &SMatrix<f64, N, N>) -> bool {
+    if fast_positive_definite(p) {
+        return true;
+    }
+    Cholesky::new(*p).is_some()
+}
+
+fn fast_positive_definite<const N: usize>(p: &SMatrix<f64, N, N>) -> bool {
+    // Column-major: m[r + N c] = p[(r, c)]; only the lower triangle (r ≥ c) is read.
+    let mut m = *p;
+    let m = m.as_mut_slice();
+    for j in 0..N {
+        let (done, rest) = m.split_at_mut(N * j);
+        let col_j = &mut rest[j..N];
+        for k in 0..j {
+            let col_k = &done[N * k + j..N * k + N];
+            let f = col_k[0];
+            if f == 0.0 {
+                continue;
+            }
+            col_j.iter_mut().zip(col_k).for_each(|(y, &x)| *y -= f * x);
+        }
+        let d = col_j[0];
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let s = d.sqrt();
+        col_j[0] = s;
+        let mut finite = true;
+        for y in &mut col_j[1..] {
+            *y /= s;
+            finite &= y.is_finite();
+        }
+        if !finite {
+            return false;
+        }
+    }
+    true
 }
 
 /// Checks that a covariance is symmetric positive definite (exposed for tests and callers
@@ -614,6 +668,48 @@ mod tests {
         b.update_measurement(0, Stage::DepthUpdate, [2], [0], y, rr)
             .unwrap();
         assert_eq!(a, b);
+    }
+
+    /// The fast positive-definiteness decision is nalgebra's Cholesky decision, on SPD
+    /// matrices with many exact zeros (of both signs, the thesis filter's decoupled blocks),
+    /// on indefinite and singular ones, and on non-finite ones.
+    #[test]
+    fn positive_definite_is_the_cholesky_decision() {
+        let mut seed = 11_u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            seed >> 33
+        };
+        let (mut spd, mut not) = (0, 0);
+        for case in 0..3000 {
+            let l = SMatrix::<f64, 9, 9>::from_fn(|i, j| match (i >= j, next() % 5) {
+                (false, _) => 0.0,
+                (true, 0) => -0.0,
+                (true, 1) => 0.0,
+                (true, r) => (r as f64 - 2.5) * ((next() % 1000) as f64 / 500.0 + 0.01),
+            });
+            let mut p = l * l.transpose();
+            match case % 4 {
+                0 => p[(4, 4)] -= (next() % 3) as f64,
+                1 => p[(2, 6)] = p[(6, 2)] + 0.1,
+                _ => {}
+            }
+            let want = Cholesky::new(p).is_some();
+            assert_eq!(positive_definite(&p), want, "case {case}: {p}");
+            if want {
+                spd += 1;
+            } else {
+                not += 1;
+            }
+        }
+        assert!(spd > 100 && not > 100, "{spd} SPD, {not} not");
+        let mut p = SMatrix::<f64, 9, 9>::identity();
+        p[(5, 1)] = f64::INFINITY;
+        assert_eq!(positive_definite(&p), Cholesky::new(p).is_some());
+        p[(5, 1)] = f64::NAN;
+        assert_eq!(positive_definite(&p), Cholesky::new(p).is_some());
     }
 
     /// Joseph-form update of a scalar measurement: with the optimal gain it equals the short
