@@ -131,7 +131,11 @@ impl Hash {
     fn estimate(&mut self, e: &Estimate) {
         self.word(e.tick);
         self.f(e.t_s);
-        e.eta.iter().chain(&e.nu).chain(&e.cov_diag).for_each(|&x| self.f(x));
+        e.eta
+            .iter()
+            .chain(&e.nu)
+            .chain(&e.cov_diag)
+            .for_each(|&x| self.f(x));
         for u in &e.updates {
             self.word(u.kind as u64);
             self.word(u64::from(u.dof));

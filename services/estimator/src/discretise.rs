@@ -190,15 +190,29 @@ pub fn closed_form_nilpotent<const N: usize>(
     q_c: &SMatrix<f64, N, N>,
     h: f64,
 ) -> NilpotentDiscrete<N> {
+    let (phi, qd) = closed_form_phi_qd(a, q_c, h);
+    NilpotentDiscrete {
+        phi,
+        gamma: SMatrix::<f64, N, N>::identity() * h + a * (0.5 * h * h),
+        qd,
+    }
+}
+
+/// The `Φ` and `Q_d` of [`closed_form_nilpotent`] (the same arithmetic) without `Γ`, which the
+/// filter's covariance propagation does not need.
+pub fn closed_form_phi_qd<const N: usize>(
+    a: &SMatrix<f64, N, N>,
+    q_c: &SMatrix<f64, N, N>,
+    h: f64,
+) -> (SMatrix<f64, N, N>, SMatrix<f64, N, N>) {
     debug_assert!(max_abs(&(a * a)) == 0.0, "closed_form_nilpotent: A² ≠ 0");
     let eye = SMatrix::<f64, N, N>::identity();
     let aq = a * q_c;
     let aqat = aq * a.transpose();
-    NilpotentDiscrete {
-        phi: eye + a * h,
-        gamma: eye * h + a * (0.5 * h * h),
-        qd: q_c * h + (aq + aq.transpose()) * (0.5 * h * h) + aqat * (h * h * h / 3.0),
-    }
+    (
+        eye + a * h,
+        q_c * h + (aq + aq.transpose()) * (0.5 * h * h) + aqat * (h * h * h / 3.0),
+    )
 }
 
 /// `(Φ, Q_d)` for any `A` by the scaled Taylor series and doubling described in the module

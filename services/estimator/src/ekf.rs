@@ -293,8 +293,7 @@ impl<const N: usize> Filter<N> {
         let qc = self.process_psd(&x_mid, &trig_mid);
         let (phi, qd) = if N == 9 && self.model.linearisation == Linearisation::Frozen {
             // Thesis hot path: A² = 0 (only the R block), exact closed form.
-            let d = discretise::closed_form_nilpotent(&a, &qc, h);
-            (d.phi, d.qd)
+            discretise::closed_form_phi_qd(&a, &qc, h)
         } else if let Some(e) = self.model.errors {
             discretise_with_error_states(&a, &qc, h, &e)
         } else {
