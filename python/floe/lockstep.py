@@ -103,6 +103,16 @@ class SampleStore:
             out.append(v)
         return out
 
+    def missing(self, roster: Roster, inputs: Iterable[InputSpec], k: int) -> list[str]:
+        """The inputs `gather` still lacks for tick `k`, as ``sender/topic@tick``."""
+        out = []
+        for i in inputs:
+            src = roster.get(i.sender)
+            t = input_tick(k, src.every if src else 1, i.delayed)
+            if t is not None and self._by_input.get((i.sender, i.topic), {}).get(t) is None:
+                out.append(f"{i.sender}/{i.topic}@{t}")
+        return out
+
     def prune_before(self, k: int) -> None:
         """Drops samples no longer needed once tick `k` is done (keeps the latest of each input
         at or before k, which a slower-rate or delayed edge may still read)."""
@@ -252,6 +262,7 @@ class ParticipantEngine:
         self.next_k = 0
         self.ticks = 0
         self.ignored = 0
+        self.stepping: int | None = None  # the tick inside `step`, for the status queryable
         self._types = []
         for i in spec.inputs:
             info = codec.sample_for(i.sender, i.topic)
@@ -323,6 +334,7 @@ class ParticipantEngine:
                 break
             k = self.next_k
             inputs = Inputs(spec.inputs, payloads, self._types)
+            self.stepping = k
             try:
                 result = step(k, k * self.dt_ns, inputs)
             except StepError as e:
@@ -336,6 +348,7 @@ class ParticipantEngine:
                     codec.SCHEMA_VERSION, self.session, self.name, topic, k, k * self.dt_ns, flags, payload
                 )
                 publish(topic, codec.encode_envelope(env), type_name)
+            self.stepping = None
             self.store.prune_before(k)
             self.ticks += 1
             self.next_k += spec.every
@@ -380,6 +393,27 @@ class ParticipantEngine:
             if t not in seen:
                 raise ParticipantFailed(self.name, k, f"missing output `{t}`")
         return out
+
+    def status(self) -> str:
+        """What the participant is doing, as its ``status`` queryable answers the clock after a
+        tick timeout (the same text as the Rust participants): ``stepping tick k`` or
+        ``waiting for tick k: …`` naming the clock's grant and/or the inputs still missing."""
+        k = self.stepping
+        if k is not None:
+            return f"stepping tick {k}"
+        k = self.next_k
+        g = self.grant
+        granted = g is not None and k <= g.through_tick
+        try:
+            missing = self.store.missing(self.roster, self.spec.inputs, k)
+        except RuntimeError:  # the store changed under us (another thread): no detail
+            return f"waiting for tick {k}"
+        text = f"waiting for tick {k}:"
+        if not granted:
+            text += " the clock's grant"
+        if missing:
+            text += ("" if granted else " and") + " input " + ", ".join(missing)
+        return text
 
     def finished(self) -> ParticipantExit | None:
         """The clean end once a `Finished` grant is passed; raises on a `Failed` grant."""

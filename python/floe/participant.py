@@ -8,6 +8,8 @@
 2. **Ticks.** Compute tick k once the clock's :class:`StepGrant` allows it and every input the
    roster prescribes for k has arrived; publish the outputs in an envelope keyed by tick, with
    congestion control *Block* and express delivery.
+   A queryable on ``floe/<s>/<name>/status`` answers the clock's status query after a tick
+   timeout: ``stepping tick k``, or ``waiting for tick k: …`` naming what is missing.
 3. **End.** Exit cleanly on a ``Finished`` grant once past its ``through_tick``; with
    :class:`~floe.errors.ClockFailed` on a ``Failed`` grant; with :class:`~floe.errors.ClockLost`
    when the clock's ``alive`` token disappears; with ``ClockFailed`` when nothing at all is heard
@@ -100,6 +102,12 @@ class Participant:
                 )
                 self._publishers[t] = pub
                 declared.append(pub)
+            # The status queryable: what the clock asks after a tick timeout to tell a frozen
+            # participant (no answer) from one blocked on another's output.
+            status_key = eng.output_key("status")
+            declared.append(
+                session.declare_queryable(status_key, lambda q: q.reply(status_key, eng.status()))
+            )
             declared.append(session.liveliness().declare_token(eng.output_key("alive")))
 
             # Join: wait for everyone's `alive`, then say `ready`.

@@ -53,6 +53,8 @@ def test_a_hanging_participant_ends_the_run_at_the_tick_timeout(floe, py_env, tm
     assert r.returncode == 1, r.stderr
     err = report["error"]
     assert f"participant `controller` did not answer tick {FAULT_TICK} within 2.0 s (tick timeout)" in err, err
+    # It is alive (it answers the clock's status query) but stuck in its own step.
+    assert f"(tick timeout): stepping tick {FAULT_TICK}" in err, err
     assert report["ticks"] == FAULT_TICK
 
 

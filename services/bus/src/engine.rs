@@ -90,6 +90,23 @@ impl SampleStore {
         Some(out)
     }
 
+    /// The inputs `gather` still lacks for tick `k`, as `sender/topic@tick`.
+    pub fn missing(&self, roster: &Roster, inputs: &[InputSpec], k: u64) -> Vec<String> {
+        inputs
+            .iter()
+            .filter_map(|i| {
+                let every = roster.get(&i.from).map(|p| p.every).unwrap_or(1);
+                let t = input_tick(k, every, i.delayed)?;
+                let have = self
+                    .by_input
+                    .get(i.from.as_str())
+                    .and_then(|m| m.get(i.topic.as_str()))
+                    .is_some_and(|m| m.contains_key(&t));
+                (!have).then(|| format!("{}/{}@{t}", i.from, i.topic))
+            })
+            .collect()
+    }
+
     /// Drops samples no longer needed once tick `k` is done (keeps the latest of each input,
     /// which a slower-rate or delayed edge may still read).
     pub fn prune_before(&mut self, k: u64) {

@@ -24,12 +24,15 @@ pub enum BusError {
         tick: u64,
         status: String,
     },
-    #[error("participant `{participant}` did not answer tick {tick} within {timeout_s:.1} s (tick timeout){}",
+    #[error("participant `{participant}` did not answer tick {tick} within {timeout_s:.1} s (tick timeout){}{}",
+        if detail.is_empty() { String::new() } else { format!(": {detail}") },
         if waiting.is_empty() { String::new() } else { format!("; also waiting on it: {}", waiting.join(", ")) })]
     TickTimeout {
         participant: String,
         tick: u64,
         timeout_s: f64,
+        /// What its status query said (or that it did not answer one).
+        detail: String,
         waiting: Vec<String>,
     },
     #[error("bad sample from `{sender}` on topic `{topic}` at tick {tick}: {error}")]

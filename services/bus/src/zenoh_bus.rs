@@ -20,7 +20,14 @@
 //!    not complete within the tick timeout (a frozen participant), a sample on a member's key
 //!    that does not decode or has another schema version, or two different payloads for one
 //!    tick end the run with a [`BusError`] naming the participant and tick; the clock then
-//!    publishes a `Failed` grant and participants exit. A lost participant is reported after
+//!    publishes a `Failed` grant and participants exit. On a tick timeout the clock first
+//!    queries `floe/<s>/*/status` ([`STATUS`]; every participant declares that queryable) for
+//!    [`STATUS_QUERY_TIMEOUT`]: a participant that does not answer is frozen and is named as
+//!    the culprit (a missing one first, else any other), ahead of one that answers
+//!    `stepping tick k` (hung in its own code) and of those that answer which inputs they
+//!    still wait for. A sample can reach the clock and not a peer when its sender is frozen
+//!    mid-publication, so the frozen one need not be missing at the clock, and the clock's
+//!    own view of who has its inputs cannot tell it from the blocked ones. A lost participant is reported after
 //!    [`LOSS_GRACE`] (300 ms) in which no tick completes, so that when it died of a bad sample
 //!    that reaches the clock later (a large one), the bad sample is what the run reports. Samples from unknown senders, other
 //!    sessions, or mismatched keys are rejected and counted, never used.
@@ -28,6 +35,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use floe_schemas::{
@@ -227,6 +235,148 @@ fn declare_publisher<'a>(
         .map_err(zerr)
 }
 
+/// The topic of a participant's status queryable, `floe/<s>/<name>/status`: a diagnostic
+/// (UTF-8 text for people and for the clock's choice of culprit), not a lockstep sample. The
+/// clock queries it when a tick times out: a frozen process does not answer, a process hung
+/// in its own `step` answers `stepping tick k`, and one blocked on its inputs names them.
+pub const STATUS: &str = "status";
+
+/// How long the clock waits for status replies after a tick timeout.
+pub const STATUS_QUERY_TIMEOUT: Duration = Duration::from_millis(300);
+
+/// What a participant is doing, as its status queryable reports it.
+#[derive(Debug, Clone, PartialEq)]
+enum Activity {
+    Joining,
+    /// Inside `step` for this tick.
+    Stepping(u64),
+    /// Waiting for events before this tick (just now: no detail yet).
+    Waiting(u64),
+    /// Blocked for at least 100 ms before this tick.
+    Blocked {
+        tick: u64,
+        granted: bool,
+        missing: Vec<String>,
+    },
+}
+
+impl std::fmt::Display for Activity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Activity::Joining => write!(f, "joining"),
+            Activity::Stepping(k) => write!(f, "stepping tick {k}"),
+            Activity::Waiting(k) => write!(f, "waiting for tick {k}"),
+            Activity::Blocked {
+                tick,
+                granted,
+                missing,
+            } => {
+                write!(f, "waiting for tick {tick}:")?;
+                if !granted {
+                    write!(f, " the clock's grant")?;
+                }
+                if !missing.is_empty() {
+                    write!(
+                        f,
+                        "{} input {}",
+                        if *granted { "" } else { " and" },
+                        missing.join(", ")
+                    )?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+fn set_activity(status: &Mutex<Activity>, a: Activity) {
+    let mut s = status.lock().unwrap_or_else(|e| e.into_inner());
+    if *s != a {
+        *s = a;
+    }
+}
+
+fn declare_status(
+    session: &zenoh::Session,
+    key: String,
+    status: Arc<Mutex<Activity>>,
+) -> Result<zenoh::query::Queryable<()>, BusError> {
+    let reply_key = key.clone();
+    session
+        .declare_queryable(key)
+        .callback(move |q| {
+            let text = status.lock().unwrap_or_else(|e| e.into_inner()).to_string();
+            let _ = q.reply(reply_key.as_str(), text).wait();
+        })
+        .wait()
+        .map_err(zerr)
+}
+
+/// Asks every participant of the session for its status; returns name → text for those that
+/// answered within `timeout` (a frozen process does not).
+fn query_status(session: &zenoh::Session, s: &str, timeout: Duration) -> BTreeMap<String, String> {
+    let mut out = BTreeMap::new();
+    let Ok(replies) = session
+        .get(format!("floe/{s}/*/{STATUS}"))
+        .target(zenoh::query::QueryTarget::All)
+        .consolidation(zenoh::query::ConsolidationMode::None)
+        .timeout(timeout)
+        .wait()
+    else {
+        return out;
+    };
+    while let Ok(reply) = replies.recv() {
+        if let Ok(sample) = reply.result() {
+            if let Some((name, STATUS)) = split_key(sample.key_expr().as_str(), s) {
+                let text = String::from_utf8_lossy(&sample.payload().to_bytes()).into_owned();
+                out.insert(name.to_string(), text);
+            }
+        }
+    }
+    out
+}
+
+/// Picks the culprit of a tick timeout and orders the participants still missing after it.
+/// The culprit is, in this order of preference: a missing participant that did not answer the
+/// status query (frozen); any other participant that did not answer (frozen after its sample
+/// reached the clock but not its peers); a missing one that answers `stepping` (hung in its
+/// own code); the first missing one. `participants` is the roster in causal order; returns
+/// (name, what is known of it), the culprit first, then the other missing ones.
+fn rank_missing(
+    participants: &[String],
+    missing: &[String],
+    status: &BTreeMap<String, String>,
+) -> Vec<(String, String)> {
+    let what = |n: &String| {
+        status
+            .get(n)
+            .cloned()
+            .unwrap_or_else(|| "no answer to a status query".to_string())
+    };
+    let silent = |n: &&String| !status.contains_key(*n);
+    let culprit = missing
+        .iter()
+        .find(silent)
+        .or_else(|| participants.iter().find(silent))
+        .or_else(|| {
+            missing
+                .iter()
+                .find(|n| status.get(*n).is_some_and(|t| t.starts_with("stepping")))
+        })
+        .or_else(|| missing.first());
+    let Some(culprit) = culprit else {
+        return vec![];
+    };
+    let mut out = vec![(culprit.clone(), what(culprit))];
+    out.extend(
+        missing
+            .iter()
+            .filter(|n| *n != culprit)
+            .map(|n| (n.clone(), what(n))),
+    );
+    out
+}
+
 /// How a participant process ended.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParticipantExit {
@@ -270,6 +420,8 @@ pub fn run_participant(
             declare_publisher(&session, floe_schemas::key(s, name, t), "ParticipantOutput")?,
         );
     }
+    let status = Arc::new(Mutex::new(Activity::Joining));
+    let _status = declare_status(&session, floe_schemas::key(s, name, STATUS), status.clone())?;
     let _alive = session
         .liveliness()
         .declare_token(floe_schemas::key(s, name, "alive"))
@@ -327,6 +479,7 @@ pub fn run_participant(
                 specs: &spec.inputs,
                 payloads: &payloads,
             };
+            set_activity(&status, Activity::Stepping(next_k));
             let outputs = participant
                 .step(next_k, next_k * dt_ns, &inputs)
                 .map_err(|e| BusError::ParticipantFailed {
@@ -367,11 +520,28 @@ pub fn run_participant(
                 _ => {}
             }
         }
+        if matches!(
+            *status.lock().unwrap_or_else(|e| e.into_inner()),
+            Activity::Stepping(_)
+        ) {
+            set_activity(&status, Activity::Waiting(next_k));
+        }
         let ev = match pending.pop_front() {
             Some(ev) => ev,
-            None => match rx.recv_timeout(Duration::from_millis(500)) {
+            None => match rx.recv_timeout(Duration::from_millis(100)) {
                 Ok(ev) => ev,
                 Err(RecvTimeoutError::Timeout) => {
+                    // Blocked for a while: say on what, for the clock's status query.
+                    let granted = grant.as_ref().is_some_and(|g| next_k <= g.through_tick);
+                    let missing = store.missing(roster, &spec.inputs, next_k);
+                    set_activity(
+                        &status,
+                        Activity::Blocked {
+                            tick: next_k,
+                            granted,
+                            missing,
+                        },
+                    );
                     if last_event.elapsed() > idle_limit {
                         return Err(BusError::ClockFailed(format!(
                             "nothing heard for {:.0} s while waiting for tick {next_k}",
@@ -386,6 +556,9 @@ pub fn run_participant(
             },
         };
         last_event = Instant::now();
+        // Something arrived: what is missing may have changed (the detail comes back after
+        // 100 ms without events).
+        set_activity(&status, Activity::Waiting(next_k));
         match ev {
             Event::Token { key, present } => {
                 if let Some(gone) = presence.apply(s, &key, present) {
@@ -614,11 +787,18 @@ fn clock_loop(
                     names.push(p.clone());
                 }
             }
+            let status = query_status(&session, s, STATUS_QUERY_TIMEOUT.min(opts.tick_timeout));
+            let everyone: Vec<String> =
+                roster.participants.iter().map(|p| p.name.clone()).collect();
+            let ranked = rank_missing(&everyone, &names, &status);
+            let mut ranked = ranked.into_iter();
+            let (participant, detail) = ranked.next().unwrap_or_default();
             let e = BusError::TickTimeout {
-                participant: names.first().cloned().unwrap_or_default(),
+                participant,
                 tick: collector.next,
                 timeout_s: opts.tick_timeout.as_secs_f64(),
-                waiting: names.into_iter().skip(1).collect(),
+                detail,
+                waiting: ranked.map(|(n, what)| format!("{n} ({what})")).collect(),
             };
             return fail(&bus, e, collector.next);
         }
@@ -732,4 +912,68 @@ fn clock_loop(
 /// Helper for shells: the schema name of a sample type's Zenoh encoding.
 pub fn schema_of<T: BusSample>() -> String {
     encoding_schema(T::NAME)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn activity_texts() {
+        assert_eq!(Activity::Stepping(7).to_string(), "stepping tick 7");
+        assert_eq!(Activity::Waiting(7).to_string(), "waiting for tick 7");
+        let blocked = |granted, missing: &[&str]| Activity::Blocked {
+            tick: 7,
+            granted,
+            missing: missing.iter().map(|s| s.to_string()).collect(),
+        };
+        assert_eq!(
+            blocked(true, &["a/x@6", "b/y@7"]).to_string(),
+            "waiting for tick 7: input a/x@6, b/y@7"
+        );
+        assert_eq!(
+            blocked(false, &["a/x@6"]).to_string(),
+            "waiting for tick 7: the clock's grant and input a/x@6"
+        );
+        assert_eq!(
+            blocked(false, &[]).to_string(),
+            "waiting for tick 7: the clock's grant"
+        );
+    }
+
+    #[test]
+    fn the_silent_participant_is_the_culprit_then_the_stepping_one() {
+        let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<String>>();
+        let everyone = names(&["plant", "estimator", "controller", "supervisor"]);
+        let mut status = BTreeMap::new();
+        let mut answer = |n: &str, t: &str| status.insert(n.to_string(), t.to_string());
+        answer("plant", "waiting for tick 168");
+        answer("estimator", "waiting for tick 168");
+        answer(
+            "controller",
+            "waiting for tick 167: input supervisor/mission@166",
+        );
+        // The frozen one is missing too: it is named first, the rest keep their causal order.
+        let r = rank_missing(&everyone, &names(&["controller", "supervisor"]), &status);
+        assert_eq!(
+            r[0],
+            ("supervisor".into(), "no answer to a status query".into())
+        );
+        assert_eq!(r[1].0, "controller");
+        assert_eq!(r.len(), 2);
+        // Its sample reached the clock but not the controller: still named, though not missing.
+        let r = rank_missing(&everyone, &names(&["controller"]), &status);
+        assert_eq!(r[0].0, "supervisor");
+        assert_eq!(r[1].0, "controller");
+        // Everyone answers: the one inside its step comes first, then the first missing.
+        status.insert("supervisor".into(), "stepping tick 167".into());
+        let r = rank_missing(&everyone, &names(&["controller", "supervisor"]), &status);
+        let order: Vec<&str> = r.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(order, ["supervisor", "controller"]);
+        status.insert("supervisor".into(), "waiting for tick 167".into());
+        let r = rank_missing(&everyone, &names(&["controller", "supervisor"]), &status);
+        assert_eq!(r[0].0, "controller");
+        // Nobody missing and everyone answering: nothing to rank.
+        assert!(rank_missing(&everyone, &[], &status).is_empty());
+    }
 }

@@ -162,7 +162,16 @@ fn stopped_participant_ends_the_run_at_the_tick_timeout() {
     assert_eq!(r.code, 1, "{}", r.stderr);
     let line = failure_line(&r);
     assert!(line.contains("`chain1` did not answer tick"), "{line}");
-    assert!(line.contains("within 2.0 s (tick timeout)"), "{line}");
+    assert!(
+        line.contains("within 2.0 s (tick timeout): no answer to a status query"),
+        "{line}"
+    );
+    // The live participants downstream answer the status query, naming the input they lack.
+    assert!(
+        line.contains("also waiting on it: chain2 (waiting for tick"),
+        "{line}"
+    );
+    assert!(line.contains("input chain1/"), "{line}");
     let d = detection_s(&r);
     assert!(
         (1.9..3.5).contains(&d),

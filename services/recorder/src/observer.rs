@@ -270,6 +270,7 @@ pub fn run_observer(
                             .unwrap_or_default(),
                         tick: collector.next,
                         timeout_s: grace.as_secs_f64(),
+                        detail: String::new(),
                         waiting: vec![],
                     });
                 }
