@@ -443,3 +443,136 @@ fn deterministic() {
         assert_eq!(a.step(k, &i).unwrap(), b.step(k, &i).unwrap());
     }
 }
+
+// NaN and ±inf in every numeric input of the controller core (issue 11): each is a typed
+// `NonFinite` error naming the tick, the input and the value, the controller is left as it
+// was (its next good tick gives exactly the output of a copy that never saw the bad one), and
+// the command stays finite. Swept over the thesis UHI-law/PID and the UHI-MPC configurations.
+
+/// A good tick: on the first survey leg at 10 m under 4 m of ice, every optional input
+/// present (the return data are carried, unused, in the survey phase).
+fn good_tick(k: u64) -> ControllerInputs {
+    let t = k as f64 * 0.04;
+    ControllerInputs {
+        estimate: StateEstimate {
+            t_s: t,
+            eta: [225.0, 50.0 + 1.3 * t, 10.0, 0.0, 0.01, 1.57],
+            nu: [1.3, 0.0, 0.0, 0.0, 0.0, 0.0],
+        },
+        uhi: Some(UhiSample {
+            radiance: 40.0,
+            altitude_m: 6.0,
+        }),
+        ice_draft_m: Some(4.0),
+        look_ahead: Some(LookAheadSample {
+            distance_m: 10.0,
+            draft_m: 4.2,
+        }),
+        command: MissionCommand {
+            phase: MissionPhase::Survey,
+            target_depth_m: Some(15.0),
+            return_waypoints_ne_m: vec![[225.0, 50.0], [300.0, 50.0]],
+        },
+    }
+}
+
+type Edit = fn(&mut ControllerInputs, f64);
+
+/// Every numeric input: the name the error must carry and how to set it.
+fn fields() -> Vec<(&'static str, Edit)> {
+    let mut v: Vec<(&'static str, Edit)> = vec![
+        ("estimate.t_s", |i, x| i.estimate.t_s = x),
+        ("estimate.eta[0]", |i, x| i.estimate.eta[0] = x),
+        ("estimate.eta[1]", |i, x| i.estimate.eta[1] = x),
+        ("estimate.eta[2]", |i, x| i.estimate.eta[2] = x),
+        ("estimate.eta[3]", |i, x| i.estimate.eta[3] = x),
+        ("estimate.eta[4]", |i, x| i.estimate.eta[4] = x),
+        ("estimate.eta[5]", |i, x| i.estimate.eta[5] = x),
+        ("estimate.nu[0]", |i, x| i.estimate.nu[0] = x),
+        ("estimate.nu[1]", |i, x| i.estimate.nu[1] = x),
+        ("estimate.nu[2]", |i, x| i.estimate.nu[2] = x),
+        ("estimate.nu[3]", |i, x| i.estimate.nu[3] = x),
+        ("estimate.nu[4]", |i, x| i.estimate.nu[4] = x),
+        ("estimate.nu[5]", |i, x| i.estimate.nu[5] = x),
+    ];
+    v.extend::<[(&'static str, Edit); 9]>([
+        ("uhi.radiance", |i, x| i.uhi.as_mut().unwrap().radiance = x),
+        ("uhi.altitude_m", |i, x| {
+            i.uhi.as_mut().unwrap().altitude_m = x
+        }),
+        ("ice_draft_m", |i, x| i.ice_draft_m = Some(x)),
+        ("look_ahead.distance_m", |i, x| {
+            i.look_ahead.as_mut().unwrap().distance_m = x
+        }),
+        ("look_ahead.draft_m", |i, x| {
+            i.look_ahead.as_mut().unwrap().draft_m = x
+        }),
+        ("command.target_depth_m", |i, x| {
+            i.command.target_depth_m = Some(x)
+        }),
+        ("command.return_waypoints_ne_m[0][0]", |i, x| {
+            i.command.return_waypoints_ne_m[0][0] = x
+        }),
+        ("command.return_waypoints_ne_m[1][1]", |i, x| {
+            i.command.return_waypoints_ne_m[1][1] = x
+        }),
+        ("command.return_waypoints_ne_m[1][0]", |i, x| {
+            i.command.return_waypoints_ne_m[1][0] = x
+        }),
+    ]);
+    v
+}
+
+fn finite_command(o: &ControllerOutputs) -> bool {
+    let c = &o.actuator;
+    [c.shaft_rev_s, c.delta_s_rad, c.delta_r_rad]
+        .iter()
+        .all(|x| x.is_finite())
+}
+
+#[test]
+fn every_non_finite_input_is_a_typed_error_and_changes_nothing_swept() {
+    let configs = [
+        ("uhi", ControllerConfig::thesis_uhi()),
+        ("uhi-mpc", ControllerConfig::thesis_uhi_mpc()),
+    ];
+    let mut tried = 0;
+    for (cfg_name, cfg) in &configs {
+        for (field, edit) in fields() {
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let what = format!("{cfg_name}: {field} = {bad}");
+                let mut c = Controller::new(cfg, &initial()).unwrap();
+                for k in 0..5 {
+                    c.step(k, &good_tick(k)).unwrap();
+                }
+                let mut untouched = c.clone();
+                let mut inputs = good_tick(5);
+                edit(&mut inputs, bad);
+                match c.step(5, &inputs) {
+                    Err(ControllerError::NonFinite {
+                        what: w,
+                        tick,
+                        value,
+                    }) => {
+                        assert_eq!(tick, 5, "{what}");
+                        assert!(w.starts_with(field), "{what}: error names `{w}`");
+                        assert!(
+                            value.to_bits() == bad.to_bits() || (value.is_nan() && bad.is_nan()),
+                            "{what}: error carries {value}"
+                        );
+                    }
+                    other => panic!("{what}: expected NonFinite at tick 5, got {other:?}"),
+                }
+                let after = c.step(5, &good_tick(5)).unwrap();
+                let reference = untouched.step(5, &good_tick(5)).unwrap();
+                assert_eq!(
+                    after, reference,
+                    "{what}: a rejected tick changed the controller"
+                );
+                assert!(finite_command(&after), "{what}: {after:?}");
+                tried += 1;
+            }
+        }
+    }
+    assert_eq!(tried, 2 * 22 * 3);
+}

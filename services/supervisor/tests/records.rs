@@ -284,52 +284,82 @@ fn metrics_on_a_small_sequence() {
     assert_eq!(back, m);
 }
 
-/// NaN/inf in any non-sensor input is a typed error naming the input and the tick; a rejected
-/// tick leaves the supervisor unchanged (the same tick can be stepped again).
+/// NaN, +inf and −inf in every numeric non-sensor input (issue 11) is a typed error naming the
+/// input and the tick; a rejected tick leaves the supervisor unchanged (the same tick can be
+/// stepped again and gives the output of a copy that never saw the bad one).
 #[test]
 fn non_finite_inputs_are_typed_errors() {
-    type Mutate = fn(&mut SupervisorInputs);
+    type Mutate = fn(&mut SupervisorInputs, f64);
     let cases: Vec<(&str, Mutate)> = vec![
-        ("truth.t_s", |i| i.truth.t_s = f64::NAN),
-        ("truth.position_ned_m[1]", |i| {
-            i.truth.position_ned_m[1] = f64::INFINITY
+        ("truth.t_s", |i, v| i.truth.t_s = v),
+        ("truth.position_ned_m[0]", |i, v| {
+            i.truth.position_ned_m[0] = v
         }),
-        ("truth.depth_m", |i| i.truth.depth_m = f64::NAN),
-        ("truth.altitude_m", |i| i.truth.altitude_m = Some(f64::NAN)),
-        ("truth.ice_draft_m", |i| i.truth.ice_draft_m = f64::NAN),
-        ("truth.speed_mps", |i| i.truth.speed_mps = f64::NEG_INFINITY),
-        ("truth.collisions[0].impact_speed_mps", |i| {
+        ("truth.position_ned_m[1]", |i, v| {
+            i.truth.position_ned_m[1] = v
+        }),
+        ("truth.position_ned_m[2]", |i, v| {
+            i.truth.position_ned_m[2] = v
+        }),
+        ("truth.depth_m", |i, v| i.truth.depth_m = v),
+        ("truth.altitude_m", |i, v| i.truth.altitude_m = Some(v)),
+        ("truth.ice_draft_m", |i, v| i.truth.ice_draft_m = v),
+        ("truth.speed_mps", |i, v| i.truth.speed_mps = v),
+        ("truth.collisions[0].position_ned_m[0]", |i, v| {
             i.truth.collisions.push(CollisionEvent {
-                position_ned_m: [0.0; 3],
-                impact_speed_mps: f64::NAN,
+                position_ned_m: [v, 50.0, 9.0],
+                impact_speed_mps: 0.2,
             })
         }),
-        ("truth.energy_drawn_j", |i| {
-            i.truth.energy_drawn_j = f64::NAN
+        ("truth.collisions[0].position_ned_m[2]", |i, v| {
+            i.truth.collisions.push(CollisionEvent {
+                position_ned_m: [300.0, 50.0, v],
+                impact_speed_mps: 0.2,
+            })
         }),
-        ("estimate.position_ned_m[2]", |i| {
-            i.estimate.position_ned_m[2] = f64::NAN
+        ("truth.collisions[0].impact_speed_mps", |i, v| {
+            i.truth.collisions.push(CollisionEvent {
+                position_ned_m: [0.0; 3],
+                impact_speed_mps: v,
+            })
         }),
-        ("estimate.altitude_m", |i| {
-            i.estimate.altitude_m = Some(f64::INFINITY)
+        ("truth.energy_drawn_j", |i, v| i.truth.energy_drawn_j = v),
+        ("estimate.position_ned_m[0]", |i, v| {
+            i.estimate.position_ned_m[0] = v
+        }),
+        ("estimate.position_ned_m[1]", |i, v| {
+            i.estimate.position_ned_m[1] = v
+        }),
+        ("estimate.position_ned_m[2]", |i, v| {
+            i.estimate.position_ned_m[2] = v
+        }),
+        ("estimate.altitude_m", |i, v| {
+            i.estimate.altitude_m = Some(v)
         }),
     ];
-    for (what, mutate) in cases {
-        let mut sup = Supervisor::new(&cfg(), &plan()).unwrap();
-        sup.step(0, &base(0)).unwrap();
-        let mut bad = base(1);
-        mutate(&mut bad);
-        match sup.step(1, &bad) {
-            Err(SupervisorError::NonFinite {
-                tick: 1, what: w, ..
-            }) => assert_eq!(w, what),
-            other => panic!("{what}: {other:?}"),
+    let mut tried = 0;
+    for (what, mutate) in &cases {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut sup = Supervisor::new(&cfg(), &plan()).unwrap();
+            sup.step(0, &base(0)).unwrap();
+            let mut untouched = sup.clone();
+            let mut input = base(1);
+            mutate(&mut input, bad);
+            match sup.step(1, &input) {
+                Err(SupervisorError::NonFinite {
+                    tick: 1, what: w, ..
+                }) => assert_eq!(&w, what, "{what} = {bad}"),
+                other => panic!("{what} = {bad}: {other:?}"),
+            }
+            assert_eq!(
+                sup.step(1, &base(1)).unwrap(),
+                untouched.step(1, &base(1)).unwrap(),
+                "{what} = {bad}: state changed by a rejected tick"
+            );
+            tried += 1;
         }
-        assert!(
-            sup.step(1, &base(1)).is_ok(),
-            "{what}: state changed by a rejected tick"
-        );
     }
+    assert_eq!(tried, 16 * 3);
 }
 
 /// NaN inside sensor samples and the radiance is the hardware-failure signal, not an error.
