@@ -21,8 +21,9 @@
 //! 4. `floe sweep` of `--sweep-seeds` seeds of `uhi-risk-willing` with one and with two jobs;
 //! 5. the peak resident memory (VmHWM at exit) of each service process and of the clock in the
 //!    distributed `uhi-general` run;
-//! 6. the real-time factor with and without the Rerun recorder (`n/a` until `floe run` has a
-//!    recorder to switch off).
+//! 6. the real-time factor of uhi-general with and without the Rerun recorder
+//!    (`floe run --no-recorder`), distributed and in-process, each pair run back to back
+//!    (issue 7's target: the recorder costs ≤ 20 % of the real-time factor).
 
 use std::path::PathBuf;
 use std::sync::mpsc::channel;
@@ -362,6 +363,7 @@ fn floe_run(
     in_process: bool,
     out: &std::path::Path,
     rss_dir: Option<&std::path::Path>,
+    recorder: bool,
 ) -> anyhow::Result<MissionRun> {
     let exe = std::env::current_exe().context("locating the floe binary")?;
     let mut cmd = std::process::Command::new(exe);
@@ -372,6 +374,9 @@ fn floe_run(
         .arg(out);
     if in_process {
         cmd.arg("--in-process");
+    }
+    if !recorder {
+        cmd.arg("--no-recorder");
     }
     if let Some(d) = rss_dir {
         std::fs::create_dir_all(d)?;
@@ -466,17 +471,54 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     let mut missions = vec![];
     let rss_dir = out.join("peak-rss");
     let _ = std::fs::remove_dir_all(&rss_dir);
+    // 6. The recorder's cost: uhi-general also without it, each run right after its run with it.
+    let mut bare: Vec<MissionRun> = vec![];
     for stem in ["uhi-general", "uhi-mpc"] {
         eprintln!("floe bench: floe run {stem} (distributed, then in-process)");
+        let with_bare = stem == "uhi-general";
+        let bare_dir = |tag: &str| out.join(format!("{stem}-{tag}-no-recorder"));
         let dist = floe_run(
             &scen(stem),
             false,
             &out.join(format!("{stem}-zenoh")),
-            (stem == "uhi-general").then_some(rss_dir.as_path()),
+            with_bare.then_some(rss_dir.as_path()),
+            true,
         )?;
-        let inproc = floe_run(&scen(stem), true, &out.join(format!("{stem}-inproc")), None)?;
+        if with_bare {
+            eprintln!("floe bench: floe run {stem} --no-recorder (distributed)");
+            bare.push(floe_run(
+                &scen(stem),
+                false,
+                &bare_dir("zenoh"),
+                None,
+                false,
+            )?);
+        }
+        let inproc = floe_run(
+            &scen(stem),
+            true,
+            &out.join(format!("{stem}-inproc")),
+            None,
+            true,
+        )?;
+        if with_bare {
+            eprintln!("floe bench: floe run {stem} --no-recorder (in-process)");
+            bare.push(floe_run(
+                &scen(stem),
+                true,
+                &bare_dir("inproc"),
+                None,
+                false,
+            )?);
+        }
         missions.push((stem, dist, inproc));
     }
+    // Cost as a share of the real-time factor without the recorder (≤ 0: no measurable cost).
+    let cost = |with: &MissionRun, bare: &MissionRun| 1.0 - with.rtf / bare.rtf.max(1e-9);
+    let rec_cost = [
+        ("distributed", &missions[0].1, &bare[0]),
+        ("in-process", &missions[0].2, &bare[1]),
+    ];
 
     // 2. The bus floor with the mission's sample size.
     let payload = general.mean_bytes.round() as usize + 64;
@@ -590,6 +632,24 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     line(format!(
         "| controller step (PID) / supervisor step, per CPU second | {controller_pid_sps:.0} / {supervisor_sps:.0} steps/s | — | — |"
     ));
+    // What the five steps alone allow: a tick cannot cost less than their sum (the in-process
+    // targets are measured against this ceiling).
+    let steps_us = [
+        plant_sps,
+        sensors_sps,
+        ekf_sps,
+        controller_pid_sps,
+        supervisor_sps,
+    ]
+    .iter()
+    .map(|r| 1e6 / r.max(1e-9))
+    .sum::<f64>();
+    let ceiling_rtf = general.dt_s / (steps_us * 1e-6);
+    line(format!(
+        "| uhi-general: the five service steps alone, per tick (CPU) | {steps_us:.1} µs = at most {ceiling_rtf:.0}× real time in-process on one core | ≥ 10,000× needs ≤ {:.1} µs | {} |",
+        general.dt_s * 1e6 / 10_000.0,
+        yes(ceiling_rtf >= 10_000.0)
+    ));
     line(format!(
         "| controller step on MPC ticks (uhi-mpc, {} solves), CPU time | p50 {:.3} ms, p99 {:.3} ms (wall p99 {:.3} ms) | p99 ≤ 2 ms | {} |",
         mpc_ticks.len(),
@@ -618,7 +678,18 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
             }
         ));
     }
-    line("| RT with / without the recorder | n/a: no recorder in `floe run` yet | — | — |".into());
+    for (how, with, bare) in &rec_cost {
+        let c = cost(with, bare);
+        line(format!(
+            "| uhi-general {how}: real time with / without the recorder | {:.0}× / {:.0}× (CPU {:.2} s / {:.2} s): the recorder costs {:.0} % | ≤ 20 % | {} |",
+            with.rtf,
+            bare.rtf,
+            with.cpu_s,
+            bare.cpu_s,
+            c * 100.0,
+            yes(c <= 0.20)
+        ));
+    }
     std::fs::write(out.join("bench.md"), &t)?;
 
     let j = serde_json::json!({
@@ -642,13 +713,17 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
             "controller_pid_steps_per_s": controller_pid_sps, "supervisor_steps_per_s": supervisor_sps,
             "mpc_tick_cpu_p50_ms": mpc_p50 * 1e3, "mpc_tick_cpu_p99_ms": mpc_p99 * 1e3,
             "mpc_tick_wall_p99_ms": mpc_wall_p99 * 1e3, "step_rates_basis": "thread CPU time",
-            "mpc_solves": mpc_ticks.len(),
+            "mpc_solves": mpc_ticks.len(), "five_steps_us_per_tick": steps_us,
+            "in_process_ceiling_rtf": ceiling_rtf,
         },
         "sweep": { "seeds": a.sweep_seeds, "duration_s": a.sweep_duration,
             "jobs1_wall_s": sweep1.wall_s, "jobs2_wall_s": sweep2.wall_s, "speedup": speedup,
             "jobs2_cpu_over_wall": sweep2.cpu_s / sweep2.wall_s.max(1e-9) },
         "peak_rss_kb": rss.iter().map(|(n, k)| (n.clone(), serde_json::json!(k))).collect::<serde_json::Map<_, _>>(),
-        "recorder": "n/a: no recorder in floe run yet",
+        "recorder": rec_cost.iter().map(|(how, with, bare)| serde_json::json!({
+            "run": how, "rtf_with": with.rtf, "rtf_without": bare.rtf,
+            "cpu_s_with": with.cpu_s, "cpu_s_without": bare.cpu_s,
+            "digest_equal": with.digest == bare.digest, "cost": cost(with, bare) })).collect::<Vec<_>>(),
     });
     let json = a
         .json
