@@ -51,7 +51,7 @@ pub const TRAIL_STRIDE: u64 = 5;
 /// Points per trajectory segment before a new segment entity starts.
 pub const SEGMENT_POINTS: usize = 250;
 /// Ticks of buffered columns before they are sent.
-const FLUSH_TICKS: usize = 500;
+const FLUSH_TICKS: usize = 2500;
 /// Longest time buffered columns wait before they are sent (keeps a live viewer current).
 const FLUSH_WALL: Duration = Duration::from_millis(200);
 
