@@ -196,6 +196,131 @@ fn span_of(doc: &toml_edit::ImDocument<&str>, path: &str) -> Option<std::ops::Ra
     span
 }
 
+/// The value a serde "invalid type" message quotes (`invalid type: string "x", expected …`,
+/// `invalid type: floating point `1.5`, expected …`), as a test on TOML values.
+fn quoted_value(message: &str) -> Option<Box<dyn Fn(&toml_edit::Value) -> bool>> {
+    let rest = message.strip_prefix("invalid type: ")?;
+    let (what, _) = rest.split_once(", expected")?;
+    if let Some(q) = what.strip_prefix("string ") {
+        let q = q.to_string();
+        return Some(Box::new(move |v| {
+            v.as_str().is_some_and(|s| format!("{s:?}") == q)
+        }));
+    }
+    let (kind, quoted) = what.split_once(" `")?;
+    let quoted = quoted.strip_suffix('`')?.to_string();
+    match kind {
+        "floating point" => {
+            let x: f64 = quoted.parse().ok()?;
+            Some(Box::new(move |v| {
+                v.as_float()
+                    .is_some_and(|f| f == x || (f.is_nan() && x.is_nan()))
+            }))
+        }
+        "integer" => {
+            let x: i64 = quoted.parse().ok()?;
+            Some(Box::new(move |v| v.as_integer() == Some(x)))
+        }
+        "boolean" => {
+            let x: bool = quoted.parse().ok()?;
+            Some(Box::new(move |v| v.as_bool() == Some(x)))
+        }
+        _ => None,
+    }
+}
+
+/// Every leaf value under `item` that `matches`, with its dotted path below `prefix` and its
+/// span.
+fn find_values(
+    item: &toml_edit::Item,
+    prefix: &str,
+    matches: &dyn Fn(&toml_edit::Value) -> bool,
+    out: &mut Vec<(String, Option<std::ops::Range<usize>>)>,
+) {
+    fn in_value(
+        v: &toml_edit::Value,
+        path: String,
+        matches: &dyn Fn(&toml_edit::Value) -> bool,
+        out: &mut Vec<(String, Option<std::ops::Range<usize>>)>,
+    ) {
+        match v {
+            toml_edit::Value::Array(a) => {
+                for (i, e) in a.iter().enumerate() {
+                    in_value(e, format!("{path}[{i}]"), matches, out);
+                }
+            }
+            toml_edit::Value::InlineTable(t) => {
+                for (k, e) in t.iter() {
+                    in_value(e, format!("{path}.{k}"), matches, out);
+                }
+            }
+            _ if matches(v) => out.push((path, v.span())),
+            _ => {}
+        }
+    }
+    if let Some(v) = item.as_value() {
+        in_value(v, prefix.to_string(), matches, out);
+    } else if let Some(t) = item.as_table_like() {
+        for (k, e) in t.iter() {
+            find_values(e, &format!("{prefix}.{k}"), matches, out);
+        }
+    }
+}
+
+/// A type error inside a section serde reads as a whole (the tagged `[ice]`) comes with the
+/// section's path and span only. When exactly one value in that section is the one the message
+/// quotes, that value is the culprit: returns its dotted path and span.
+fn culprit_in_section(
+    doc: &toml_edit::ImDocument<&str>,
+    section: &str,
+    message: &str,
+) -> Option<(String, std::ops::Range<usize>)> {
+    let matches = quoted_value(message)?;
+    let mut item: &toml_edit::Item = doc.as_item();
+    for part in section.split('.') {
+        item = item.as_table_like()?.get(part)?;
+    }
+    if item.as_table_like().is_none() {
+        return None; // serde named a value: its own span is right
+    }
+    let mut found = Vec::new();
+    find_values(item, section, &*matches, &mut found);
+    match found.as_slice() {
+        [(path, Some(span))] => Some((path.clone(), span.clone())),
+        _ => None,
+    }
+}
+
+/// The span of the value at a dotted path (its key's, or an array element's, when the value
+/// carries none).
+fn value_span(doc: &toml_edit::ImDocument<&str>, path: &str) -> Option<std::ops::Range<usize>> {
+    let mut item: &toml_edit::Item = doc.as_item();
+    for part in path.split('.') {
+        let (key, indices) = key_and_indices(part);
+        if !indices.is_empty() {
+            return span_of(doc, path);
+        }
+        item = item.as_table_like()?.get(key)?;
+    }
+    item.as_value()
+        .and_then(|v| v.span())
+        .or_else(|| span_of(doc, path))
+}
+
+/// The path below `[ice]` of an error in a generated-ice section. serde reads the tagged
+/// `[ice]` as a whole and reports only `ice`; deserializing the table (without its `source`
+/// tag) straight into [`IceConfig`] gives the same error with its full path.
+fn generated_ice_error_path(text: &str) -> Option<String> {
+    let doc: toml::Table = toml::from_str(text).ok()?;
+    let mut ice = doc.get("ice")?.as_table()?.clone();
+    if ice.remove("source")?.as_str()? != "generated" {
+        return None;
+    }
+    let err = serde_path_to_error::deserialize::<_, IceConfig>(toml::Value::Table(ice)).err()?;
+    let path = err.path().to_string();
+    (!path.is_empty() && path != ".").then(|| format!("ice.{path}"))
+}
+
 /// Line and column of `field` in the document, or of its nearest ancestor present there
 /// (a missing key is reported at its table); 1:1 when none is.
 fn locate(doc: Option<&toml_edit::ImDocument<&str>>, text: &str, field: &str) -> (usize, usize) {
@@ -445,6 +570,17 @@ impl Scenario {
                         format!("missing {what}, expected {shape} (a scenario states every value)"),
                     ));
                 }
+                // Where serde lost the path below a section it read as a whole (`[ice]`).
+                let precise = (parent == "ice")
+                    .then(|| generated_ice_error_path(text))
+                    .flatten()
+                    .and_then(|p| value_span(&doc, &p).map(|s| (p, s)));
+                let (at, parent) = match precise
+                    .or_else(|| culprit_in_section(&doc, &parent, &message))
+                {
+                    Some((path, span)) if !parent.is_empty() => (line_col(text, span.start), path),
+                    _ => (at, parent),
+                };
                 let field = if parent.is_empty() {
                     "(document)".to_string()
                 } else {
