@@ -196,9 +196,12 @@ fn span_of(doc: &toml_edit::ImDocument<&str>, path: &str) -> Option<std::ops::Ra
     span
 }
 
+/// A test on one TOML value.
+type ValueTest = Box<dyn Fn(&toml_edit::Value) -> bool>;
+
 /// The value a serde "invalid type" message quotes (`invalid type: string "x", expected …`,
 /// `invalid type: floating point `1.5`, expected …`), as a test on TOML values.
-fn quoted_value(message: &str) -> Option<Box<dyn Fn(&toml_edit::Value) -> bool>> {
+fn quoted_value(message: &str) -> Option<ValueTest> {
     let rest = message.strip_prefix("invalid type: ")?;
     let (what, _) = rest.split_once(", expected")?;
     if let Some(q) = what.strip_prefix("string ") {
@@ -280,9 +283,8 @@ fn culprit_in_section(
     for part in section.split('.') {
         item = item.as_table_like()?.get(part)?;
     }
-    if item.as_table_like().is_none() {
-        return None; // serde named a value: its own span is right
-    }
+    // serde named a value (not a section): its own span is right.
+    item.as_table_like()?;
     let mut found = Vec::new();
     find_values(item, section, &*matches, &mut found);
     match found.as_slice() {
