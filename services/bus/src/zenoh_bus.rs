@@ -27,10 +27,11 @@
 //!    `stepping tick k` (hung in its own code) and of those that answer which inputs they
 //!    still wait for. A sample can reach the clock and not a peer when its sender is frozen
 //!    mid-publication, so the frozen one need not be missing at the clock, and the clock's
-//!    own view of who has its inputs cannot tell it from the blocked ones. A lost participant is reported after
-//!    [`LOSS_GRACE`] (300 ms) in which no tick completes, so that when it died of a bad sample
-//!    that reaches the clock later (a large one), the bad sample is what the run reports. Samples from unknown senders, other
-//!    sessions, or mismatched keys are rejected and counted, never used.
+//!    own view of who has its inputs cannot tell it from the blocked ones. A lost participant
+//!    is reported after [`LOSS_GRACE`] (300 ms) in which no tick completes, so that when it
+//!    died of a bad sample that reaches the clock later (a large one), the bad sample is what
+//!    the run reports. Samples from unknown senders, other sessions, or mismatched keys are
+//!    rejected and counted, never used.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
@@ -290,10 +291,7 @@ impl std::fmt::Display for Activity {
 }
 
 fn set_activity(status: &Mutex<Activity>, a: Activity) {
-    let mut s = status.lock().unwrap_or_else(|e| e.into_inner());
-    if *s != a {
-        *s = a;
-    }
+    *status.lock().unwrap_or_else(|e| e.into_inner()) = a;
 }
 
 fn declare_status(
@@ -468,6 +466,7 @@ pub fn run_participant(
     let mut pending: std::collections::VecDeque<Event> = early.into();
     loop {
         // Compute every tick that is granted and has its inputs.
+        let ticks_before = ticks;
         while let Some(g) = &grant {
             if next_k > g.through_tick {
                 break;
@@ -520,10 +519,7 @@ pub fn run_participant(
                 _ => {}
             }
         }
-        if matches!(
-            *status.lock().unwrap_or_else(|e| e.into_inner()),
-            Activity::Stepping(_)
-        ) {
+        if ticks != ticks_before {
             set_activity(&status, Activity::Waiting(next_k));
         }
         let ev = match pending.pop_front() {
