@@ -211,8 +211,9 @@ class Observer:
         return True
 
     def records(self, idle_timeout_s: float | None = None) -> Iterator[Record]:
-        """Every sample of the session as it arrives (grants of the clock included, decoded as
-        StepGrant), until the clock finishes, fails or disappears, or nothing arrives for
+        """Every sample of the session as it arrives (the clock's included: grants decoded as
+        StepGrant on ``clock/step``, and, when the run has observers such as the recorder, its
+        TickJournal on ``clock/ticks``: every complete tick again, in batches), until the clock finishes, fails or disappears, or nothing arrives for
         `idle_timeout_s` (default join timeout + 4 × tick timeout)."""
         o = self.options
         idle = o.join_timeout_s + 4 * o.tick_timeout_s if idle_timeout_s is None else idle_timeout_s
@@ -243,7 +244,7 @@ class Observer:
             rec = self._record(ev[1], ev[2])
             if rec is None:
                 continue
-            if rec.sender == CLOCK and rec.value is not None:
+            if rec.sender == CLOCK and rec.topic == "step" and rec.value is not None:
                 state = rec.value.state.wire_name
                 if state == "Failed":
                     self.end = f"failed: {rec.value.reason}"

@@ -130,6 +130,30 @@ class ImuSample:
     scenario's `sensors.accelerometer.model` says.
     """
 
+@dataclass(slots=True)
+class JournalSample:
+    """One sample of a complete tick as the clock journals it for observers: the sender's
+    envelope fields the clock checked, and the payload bytes unchanged.
+    """
+    sender: str
+    """The participant that published it."""
+    topic: str
+    """Its topic (the last key segment)."""
+    encoding: str
+    """The Zenoh encoding schema it travelled with (`floe.<Type>.v<N>`)."""
+    flags: int
+    """The envelope's flags (e.g. end of run)."""
+    payload: bytes
+    """The payload, as the sender encoded it."""
+
+@dataclass(slots=True)
+class JournalTick:
+    """Every sample of one complete tick, sorted by `sender/topic`."""
+    tick: int
+    """The tick (sim time = tick · Δt)."""
+    samples: list[JournalSample]
+    """Its samples."""
+
 class MissionPhase(FloeEnum):
     """Mission phase (thesis section 3.3: abort strategies)."""
     Descent = 0
@@ -310,6 +334,16 @@ class StepGrant:
     """Why the run ended (empty while running)."""
 
 @dataclass(slots=True)
+class TickJournal:
+    """clock → observers: consecutive complete ticks, in order, exactly as the clock fed them
+    to its digest and bus log. The clock sends one when it holds 250 ticks or 256 KiB, every
+    100 ms of wall time, and before its `Finished` or `Failed` grant, so an observer (the
+    recorder) gets every sample without each participant publishing to it.
+    """
+    ticks: list[JournalTick]
+    """The ticks, ascending and without gaps."""
+
+@dataclass(slots=True)
 class TruthSubstep:
     """The true state at the end of one plant sub-step (for the 100 Hz IMU)."""
     t_s: float
@@ -345,4 +379,4 @@ class Vec3Sample:
     value: tuple[float, ...]
     """The value (unit and frame given by the field that holds it)."""
 
-__all__ = ['AbortReason', 'AltitudeMode', 'ChainValue', 'ClockState', 'Collision', 'ControlOutput', 'Envelope', 'EventRecord', 'ImuSample', 'MissionPhase', 'MissionStatus', 'MpcDiagnostics', 'MpcStatus', 'NamedValue', 'PlantTruth', 'PositionFix', 'ScalarSample', 'SensorFrame', 'Severity', 'StateEstimate', 'StepGrant', 'TruthSubstep', 'UhiSample', 'Vec3Sample', 'FloeEnum']
+__all__ = ['AbortReason', 'AltitudeMode', 'ChainValue', 'ClockState', 'Collision', 'ControlOutput', 'Envelope', 'EventRecord', 'ImuSample', 'JournalSample', 'JournalTick', 'MissionPhase', 'MissionStatus', 'MpcDiagnostics', 'MpcStatus', 'NamedValue', 'PlantTruth', 'PositionFix', 'ScalarSample', 'SensorFrame', 'Severity', 'StateEstimate', 'StepGrant', 'TickJournal', 'TruthSubstep', 'UhiSample', 'Vec3Sample', 'FloeEnum']

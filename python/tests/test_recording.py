@@ -98,13 +98,17 @@ def csv_columns(path: Path, names: list[str]) -> dict[str, np.ndarray]:
     return out
 
 
-def assert_matches_csv(st, run_dir: Path, last_tick: int | None = None) -> None:
-    cols = csv_columns(run_dir / "timeseries.csv", [c for _, c in SERIES])
-    if last_tick is not None:
-        keep = cols["tick"] <= last_tick
-        cols = {k: v[keep] for k, v in cols.items()}
+def assert_matches_csv(st, run_dir: Path, cut: bool = False) -> None:
+    """Every plotted series equals its timeseries.csv column at every tick. With `cut` (a
+    recorder that died), each series is compared up to its own last tick: Rerun batches each
+    entity on its own, so at a crash one may have reached the file further than another."""
+    all_cols = csv_columns(run_dir / "timeseries.csv", [c for _, c in SERIES])
     for entity, name in SERIES:
         ticks, values = series(st, entity)
+        cols = all_cols
+        if cut:
+            keep = all_cols["tick"] <= ticks[-1]
+            cols = {k: v[keep] for k, v in all_cols.items()}
         have = ~np.isnan(cols[name])
         assert have.sum() > 0, f"{name}: no values in timeseries.csv"
         np.testing.assert_array_equal(ticks, cols["tick"][have], err_msg=f"{entity}: ticks differ from {name}")
@@ -251,7 +255,9 @@ def test_killed_run_keeps_bus_log_and_recording(floe, py_env, short, tmp_path, v
 
     rd = load_run(run)
     crash = rd.ticks - 1  # last complete tick
-    assert 700 <= crash < 1500, crash
+    # The kill lands when the clock's next tick is 700 or later: tick 699 is complete, 700 is
+    # too if the victim had published it.
+    assert 699 <= crash < 1500, crash
     logged = [t for t, _ in rd.samples("plant/truth")]
     assert logged and logged[-1] == crash, (logged[-3:], crash)
     st = store(run / "recording.rrd")
@@ -259,7 +265,7 @@ def test_killed_run_keeps_bus_log_and_recording(floe, py_env, short, tmp_path, v
     if victim == "recorder":
         # Readable, without footer, up to the last batch the recorder wrote before it died.
         assert ticks[-1] >= 500, ticks[-1]
-        assert_matches_csv(st, run, last_tick=int(ticks[-1]))
+        assert_matches_csv(st, run, cut=True)
     else:
         verify(run / "recording.rrd", tmp_path)
         assert ticks[-1] == crash

@@ -176,6 +176,29 @@ pub fn step_grant() -> StepGrant {
     }
 }
 
+/// A representative [`TickJournal`]: two ticks, one carrying the golden [`StepGrant`]'s bytes
+/// as a payload (any payload travels unchanged).
+pub fn tick_journal() -> TickJournal {
+    TickJournal {
+        ticks: vec![
+            JournalTick {
+                tick: 41,
+                samples: vec![JournalSample {
+                    sender: "chain0".into(),
+                    topic: "value".into(),
+                    encoding: "floe.ChainValue.v1".into(),
+                    flags: 0,
+                    payload: bytes(&chain_value()),
+                }],
+            },
+            JournalTick {
+                tick: 42,
+                samples: vec![],
+            },
+        ],
+    }
+}
+
 /// A representative [`ChainValue`].
 pub fn chain_value() -> ChainValue {
     ChainValue {
@@ -208,6 +231,7 @@ pub fn all() -> Vec<(&'static str, Vec<u8>, Value)> {
         entry("ControlOutput", &control_output()),
         entry("MissionStatus", &mission_status()),
         entry("StepGrant", &step_grant()),
+        entry("TickJournal", &tick_journal()),
         entry("ChainValue", &chain_value()),
         entry("Envelope", &envelope()),
     ]

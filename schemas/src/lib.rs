@@ -17,6 +17,7 @@
 //! | [`ControlOutput`] | `floe/<s>/controller/command` | controller → plant (tick k+1), supervisor |
 //! | [`MissionStatus`] | `floe/<s>/supervisor/mission` | supervisor → controller (tick k+1), clock |
 //! | [`StepGrant`] | `floe/<s>/clock/step` | clock → everyone |
+//! | [`TickJournal`] | `floe/<s>/clock/ticks` | clock → observers (the recorder) |
 //! | [`ChainValue`] | `floe/<s>/<chain-i>/value` | test chain only |
 
 pub mod codec;
@@ -27,7 +28,7 @@ pub use codec::{
     decode, encode, encoding_schema, key, BusSample, CodecError, Envelope, FLAG_END_OF_RUN,
     MAX_SAMPLE_BYTES, SCHEMA_VERSION,
 };
-pub use samples::clock::{ClockState, StepGrant};
+pub use samples::clock::{ClockState, JournalSample, JournalTick, StepGrant, TickJournal};
 pub use samples::common::{
     EventRecord, NamedValue, PositionFix, ScalarSample, Severity, Vec3Sample,
 };
@@ -86,6 +87,7 @@ pub fn description() -> SchemaDescription {
     ControlOutput::collect(&mut reg);
     MissionStatus::collect(&mut reg);
     StepGrant::collect(&mut reg);
+    TickJournal::collect(&mut reg);
     ChainValue::collect(&mut reg);
     SchemaDescription {
         schema_version: SCHEMA_VERSION,
@@ -110,6 +112,7 @@ pub fn description() -> SchemaDescription {
             sample_desc::<ControlOutput>(),
             sample_desc::<MissionStatus>(),
             sample_desc::<StepGrant>(),
+            sample_desc::<TickJournal>(),
             sample_desc::<ChainValue>(),
         ],
         types: reg,

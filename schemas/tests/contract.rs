@@ -58,6 +58,7 @@ fn golden_vectors_are_up_to_date_and_round_trip() {
             "ControlOutput" => rt::<ControlOutput>(&bytes),
             "MissionStatus" => rt::<MissionStatus>(&bytes),
             "StepGrant" => rt::<StepGrant>(&bytes),
+            "TickJournal" => rt::<TickJournal>(&bytes),
             "ChainValue" => rt::<ChainValue>(&bytes),
             "Envelope" => rt::<Envelope>(&bytes),
             other => panic!("golden vector {other} has no round-trip case"),

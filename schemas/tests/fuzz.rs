@@ -50,6 +50,7 @@ fn decode_as(name: &str, bytes: &[u8]) -> Result<Vec<u8>, CodecError> {
         "ControlOutput" => go::<ControlOutput>(bytes, "ControlOutput"),
         "MissionStatus" => go::<MissionStatus>(bytes, "MissionStatus"),
         "StepGrant" => go::<StepGrant>(bytes, "StepGrant"),
+        "TickJournal" => go::<TickJournal>(bytes, "TickJournal"),
         "ChainValue" => go::<ChainValue>(bytes, "ChainValue"),
         "Envelope" => Envelope::from_bytes(bytes).and_then(|e| e.to_bytes()),
         other => panic!("no decoder for {other}"),

@@ -33,3 +33,48 @@ impl BusSample for StepGrant {
     const TOPIC: &'static str = "step";
     const RATE: &'static str = "every few ticks";
 }
+
+schema_struct! {
+    /// One sample of a complete tick as the clock journals it for observers: the sender's
+    /// envelope fields the clock checked, and the payload bytes unchanged.
+    pub struct JournalSample {
+        /// The participant that published it.
+        pub sender: String,
+        /// Its topic (the last key segment).
+        pub topic: String,
+        /// The Zenoh encoding schema it travelled with (`floe.<Type>.v<N>`).
+        pub encoding: String,
+        /// The envelope's flags (e.g. end of run).
+        pub flags: u32,
+        /// The payload, as the sender encoded it.
+        pub payload: Vec<u8>,
+    }
+}
+
+schema_struct! {
+    /// Every sample of one complete tick, sorted by `sender/topic`.
+    pub struct JournalTick {
+        /// The tick (sim time = tick · Δt).
+        pub tick: u64,
+        /// Its samples.
+        pub samples: Vec<JournalSample>,
+    }
+}
+
+schema_struct! {
+    /// clock → observers: consecutive complete ticks, in order, exactly as the clock fed them
+    /// to its digest and bus log. The clock sends one when it holds 250 ticks or 256 KiB, every
+    /// 100 ms of wall time, and before its `Finished` or `Failed` grant, so an observer (the
+    /// recorder) gets every sample without each participant publishing to it.
+    pub struct TickJournal {
+        /// The ticks, ascending and without gaps.
+        pub ticks: Vec<JournalTick>,
+    }
+}
+
+impl BusSample for TickJournal {
+    const NAME: &'static str = "TickJournal";
+    const SENDER: &'static str = "clock";
+    const TOPIC: &'static str = "ticks";
+    const RATE: &'static str = "every 250 ticks or 100 ms of wall time";
+}

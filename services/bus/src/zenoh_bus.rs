@@ -15,7 +15,11 @@
 //! 3. **Completion.** The clock subscribes to `floe/<s>/**`, completes ticks in order (a tick
 //!    is complete when every scheduled participant published every declared output), feeds
 //!    them to the digest and the sinks, and ends the run at the last tick or after a tick that
-//!    carries FLAG_END_OF_RUN, by publishing a `Finished` grant.
+//!    carries FLAG_END_OF_RUN, by publishing a `Finished` grant. When the roster has observers
+//!    (the recorder), the clock also sends them every tick it completes in a [`TickJournal`]
+//!    on `floe/<s>/clock/ticks` ([`JOURNAL_TICKS`], [`JOURNAL_BYTES`] or [`JOURNAL_PERIOD`],
+//!    whichever comes first, and before its `Finished` or `Failed` grant): observers subscribe
+//!    to the clock's keys only, so no participant publishes to them.
 //! 4. **Failure.** A member's `alive` token disappearing (process exit, kill), a tick that does
 //!    not complete within the tick timeout (a frozen participant), a sample on a member's key
 //!    that does not decode or has another schema version, or two different payloads for one
@@ -40,11 +44,12 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use floe_schemas::{
-    encode, encoding_schema, BusSample, ClockState, Envelope, StepGrant, SCHEMA_VERSION,
+    encode, encoding_schema, BusSample, ClockState, Envelope, JournalSample, JournalTick,
+    StepGrant, TickJournal, SCHEMA_VERSION,
 };
 use zenoh::bytes::Encoding;
 use zenoh::qos::CongestionControl;
-use zenoh::sample::SampleKind;
+use zenoh::sample::{Locality, SampleKind};
 use zenoh::Wait;
 
 use crate::{
@@ -662,10 +667,89 @@ pub fn run_clock(
 
 struct ClockBus<'a> {
     publisher: zenoh::pubsub::Publisher<'a>,
+    /// `floe/<s>/clock/ticks`, declared when the roster has observers.
+    journal: Option<zenoh::pubsub::Publisher<'a>>,
     session_id: String,
 }
 
+/// A journal is sent once it holds this many ticks ([`TickJournal`])…
+pub const JOURNAL_TICKS: usize = 250;
+/// …or this many payload bytes (well inside [`floe_schemas::MAX_SAMPLE_BYTES`])…
+pub const JOURNAL_BYTES: usize = 256 * 1024;
+/// …or when its oldest tick has waited this long (what a live viewer lags at most).
+pub const JOURNAL_PERIOD: Duration = Duration::from_millis(100);
+
+/// The clock's sink: every complete tick goes to the run's sink and, when the roster has
+/// observers, into the journal the clock sends them (so no participant publishes to an
+/// observer: one message per journal instead of one per sample and observer).
+struct Journaling<'a> {
+    inner: &'a mut dyn TickSink,
+    /// `None` without observers.
+    ticks: Option<Vec<JournalTick>>,
+    bytes: usize,
+    oldest: Option<Instant>,
+}
+
+impl TickSink for Journaling<'_> {
+    fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &crate::TickSamples) {
+        self.inner.on_tick(tick, sim_time_ns, samples);
+        let Some(ticks) = &mut self.ticks else {
+            return;
+        };
+        let samples: Vec<JournalSample> = samples
+            .values()
+            .map(|s| {
+                self.bytes += s.payload.len() + s.sender.len() + s.topic.len() + s.encoding.len();
+                JournalSample {
+                    sender: s.sender.clone(),
+                    topic: s.topic.clone(),
+                    encoding: s.encoding.clone(),
+                    flags: s.flags,
+                    payload: s.payload.clone(),
+                }
+            })
+            .collect();
+        ticks.push(JournalTick { tick, samples });
+        self.oldest.get_or_insert_with(Instant::now);
+    }
+}
+
+impl Journaling<'_> {
+    fn due(&self) -> bool {
+        let n = self.ticks.as_ref().map_or(0, Vec::len);
+        n >= JOURNAL_TICKS
+            || self.bytes >= JOURNAL_BYTES
+            || self.oldest.is_some_and(|t| t.elapsed() >= JOURNAL_PERIOD)
+    }
+}
+
 impl ClockBus<'_> {
+    /// Sends what the journal holds (nothing when it is empty or there are no observers).
+    fn send_journal(&self, j: &mut Journaling, dt_ns: u64) -> Result<(), BusError> {
+        let (Some(publisher), Some(ticks)) = (&self.journal, &mut j.ticks) else {
+            return Ok(());
+        };
+        let Some(last) = ticks.last().map(|t| t.tick) else {
+            return Ok(());
+        };
+        let journal = TickJournal {
+            ticks: std::mem::take(ticks),
+        };
+        j.bytes = 0;
+        j.oldest = None;
+        let env = Envelope {
+            schema_version: SCHEMA_VERSION,
+            session: self.session_id.clone(),
+            sender: CLOCK.into(),
+            topic: TickJournal::TOPIC.into(),
+            tick: last,
+            sim_time_ns: last * dt_ns,
+            flags: 0,
+            payload: encode(&journal).map_err(|e| BusError::Zenoh(e.to_string()))?,
+        };
+        publish_envelope(publisher, &env, TickJournal::NAME)
+    }
+
     fn grant(
         &self,
         through_tick: u64,
@@ -713,7 +797,29 @@ fn clock_loop(
             floe_schemas::key(s, CLOCK, StepGrant::TOPIC),
             StepGrant::NAME,
         )?,
+        journal: if roster.observers.is_empty() {
+            None
+        } else {
+            Some(
+                session
+                    .declare_publisher(floe_schemas::key(s, CLOCK, TickJournal::TOPIC))
+                    .congestion_control(CongestionControl::Block)
+                    .allowed_destination(Locality::Remote)
+                    .encoding(
+                        Encoding::APPLICATION_OCTET_STREAM
+                            .with_schema(encoding_schema(TickJournal::NAME)),
+                    )
+                    .wait()
+                    .map_err(zerr)?,
+            )
+        },
         session_id: s.to_string(),
+    };
+    let mut sink = Journaling {
+        ticks: (!roster.observers.is_empty()).then(Vec::new),
+        inner: sink,
+        bytes: 0,
+        oldest: None,
     };
     let _alive = session
         .liveliness()
@@ -753,10 +859,15 @@ fn clock_loop(
     collector.started = Some(Instant::now());
     let mut last_progress = Instant::now();
     let mut last_watch = Instant::now();
-    let fail = |bus: &ClockBus, e: BusError, tick: u64| -> Result<(), BusError> {
-        let _ = bus.grant(tick, ClockState::Failed, &e.to_string(), cfg.dt_ns);
-        Err(e)
-    };
+    // Observers get every complete tick before the grant that ends the run.
+    let fail =
+        |bus: &ClockBus, j: &mut Journaling, e: BusError, tick: u64| -> Result<(), BusError> {
+            let _ = bus.send_journal(j, cfg.dt_ns);
+            let _ = bus.grant(tick, ClockState::Failed, &e.to_string(), cfg.dt_ns);
+            // As after `Finished`: a moment for both to leave before the session closes.
+            std::thread::sleep(Duration::from_millis(20));
+            Err(e)
+        };
     // A lost participant (exit, kill, lost liveliness) is reported after LOSS_GRACE, during
     // which no tick completes: a participant that died of a bad sample is found before the
     // clock has the same sample (a large one arrives later), and the bad sample, the cause,
@@ -766,7 +877,7 @@ fn clock_loop(
         if let Some((_, at)) = &loss {
             if at.elapsed() >= LOSS_GRACE {
                 let (e, _) = loss.take().expect("a pending loss");
-                return fail(&bus, e, collector.next);
+                return fail(&bus, &mut sink, e, collector.next);
             }
         } else if last_watch.elapsed() >= Duration::from_millis(50) {
             last_watch = Instant::now();
@@ -796,7 +907,7 @@ fn clock_loop(
                 detail,
                 waiting: ranked.map(|(n, what)| format!("{n} ({what})")).collect(),
             };
-            return fail(&bus, e, collector.next);
+            return fail(&bus, &mut sink, e, collector.next);
         }
         let ev = match rx.recv_timeout(Duration::from_millis(50)) {
             Ok(ev) => ev,
@@ -842,7 +953,7 @@ fn clock_loop(
                             tick: collector.next,
                             error,
                         };
-                        return fail(&bus, e, collector.next);
+                        return fail(&bus, &mut sink, e, collector.next);
                     }
                 };
                 if env.session != s {
@@ -871,10 +982,13 @@ fn clock_loop(
                     Ok(Offer::Kept) => {}
                     Ok(Offer::Duplicate) => rej.duplicates += 1,
                     Ok(Offer::Stale) => rej.stale += 1,
-                    Err(e) => return fail(&bus, e, collector.next),
+                    Err(e) => return fail(&bus, &mut sink, e, collector.next),
                 }
-                if loss.is_none() && collector.complete(roster, sink) > 0 {
+                if loss.is_none() && collector.complete(roster, &mut sink) > 0 {
                     last_progress = Instant::now();
+                    if sink.due() {
+                        bus.send_journal(&mut sink, cfg.dt_ns)?;
+                    }
                     let want = collector.final_tick.min(collector.next + window - 1);
                     if collector.finished() {
                         break;
@@ -894,6 +1008,7 @@ fn clock_loop(
     } else {
         "last tick reached"
     };
+    bus.send_journal(&mut sink, cfg.dt_ns)?;
     bus.grant(
         collector.final_tick,
         ClockState::Finished,

@@ -1,16 +1,21 @@
 //! A read-only observer of a distributed run over Zenoh (the recorder's process).
 //!
 //! Protocol (the observer's part of the one in `floe_bus::zenoh_bus`):
-//! 1. **Join.** Subscribe to `floe/<s>/**`, then declare `floe/<s>/<name>/alive`. Once the
-//!    `alive` tokens of every roster member and of the clock are seen, declare
-//!    `floe/<s>/<name>/ready`. The clock lists observers in `Roster::observers` and does not
-//!    start tick 0 before they are ready, so the observer misses no sample.
-//! 2. **Ticks.** The same envelope checks as the clock: the key must be
-//!    `floe/<s>/<sender>/<topic>` of a roster participant and one of its declared outputs, the
-//!    envelope must decode with this build's schema version and carry this session, sender and
-//!    topic, and its tick must lie within the run. Anything else is rejected and counted, never
-//!    used. Samples are completed per tick in order by the same [`TickCollector`] the clock
-//!    uses (so the observer's digest equals the run's) and handed to the sink.
+//! 1. **Join.** Subscribe to the clock's keys `floe/<s>/clock/*`, then declare
+//!    `floe/<s>/<name>/alive`. Once the `alive` tokens of every roster member and of the clock
+//!    are seen, declare `floe/<s>/<name>/ready`. The clock lists observers in
+//!    `Roster::observers` and does not start tick 0 before they are ready, so the observer
+//!    misses no journal.
+//! 2. **Ticks.** The clock sends every tick it completes in a [`TickJournal`] on
+//!    `floe/<s>/clock/ticks` (every 250 ticks or 100 ms, and before it ends the run). The
+//!    observer does not subscribe to the participants' samples: with one subscriber fewer on
+//!    every key, no participant publishes to it, and one journal message replaces ≈ 1,250
+//!    sample messages. The journal's envelope must decode with this build's schema version
+//!    and carry this session, the clock as sender and the key's topic; each journaled sample
+//!    must be a declared output of a roster participant at a tick within the run. Anything
+//!    else is rejected and counted, never used. Samples are completed per tick in order by the
+//!    same [`TickCollector`] the clock uses (so the observer's digest equals the run's,
+//!    checked anew from the payloads) and handed to the sink.
 //! 3. **End.** A `Finished` grant for tick T: complete every tick up to T, then return. A
 //!    `Failed` grant at tick T (the clock's first incomplete tick): complete what arrives of
 //!    ticks < T for a short grace, then return with the clock's reason. The clock's `alive`
@@ -25,7 +30,7 @@ use floe_bus::{
     open_session, BusError, BusOptions, Offer, Rejections, Roster, RunSummary, TickCollector,
     TickSample, TickSink, CLOCK,
 };
-use floe_schemas::{ClockState, Envelope, StepGrant};
+use floe_schemas::{ClockState, Envelope, JournalSample, StepGrant, TickJournal};
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
@@ -33,15 +38,8 @@ use zenoh::Wait;
 pub const FAILED_GRACE: Duration = Duration::from_millis(300);
 
 enum Event {
-    Sample {
-        key: String,
-        encoding: String,
-        bytes: Vec<u8>,
-    },
-    Token {
-        key: String,
-        present: bool,
-    },
+    Sample { key: String, bytes: Vec<u8> },
+    Token { key: String, present: bool },
 }
 
 /// How the observed run ended.
@@ -70,81 +68,79 @@ fn split_key<'a>(key: &'a str, session: &str) -> Option<(&'a str, &'a str)> {
 /// What to do with one sample.
 #[derive(Debug, PartialEq)]
 enum Verdict {
-    /// A participant's sample for the collector.
-    Keep(u64, TickSample),
     /// A clock grant.
     Grant(StepGrant),
+    /// The clock's journal of complete ticks.
+    Journal(TickJournal),
     /// Rejected (counted).
     Reject,
 }
 
-/// The clock's envelope checks, as a pure function of one sample.
-fn check(
-    roster: &Roster,
-    session: &str,
-    last_tick: u64,
-    key: &str,
-    encoding: String,
-    bytes: &[u8],
-    rej: &mut Rejections,
-) -> Verdict {
+/// The checks on one sample on the clock's keys, as a pure function: the envelope must decode
+/// and name this session, the clock and the key's topic; `step` carries a grant, `ticks` a
+/// journal.
+fn check(session: &str, key: &str, bytes: &[u8], rej: &mut Rejections) -> Verdict {
     let Some((sender, topic)) = split_key(key, session) else {
         rej.unknown_sender += 1;
         return Verdict::Reject;
     };
-    if sender == CLOCK {
-        return match Envelope::from_bytes(bytes) {
-            Ok(env) if env.session == session && env.sender == CLOCK && env.topic == topic => {
-                match env.open::<StepGrant>() {
-                    Ok(g) => Verdict::Grant(g),
-                    Err(_) => {
-                        rej.mismatched_key += 1;
-                        Verdict::Reject
-                    }
-                }
-            }
-            Ok(env) if env.session != session => {
-                rej.foreign_session += 1;
-                Verdict::Reject
-            }
-            _ => {
-                rej.mismatched_key += 1;
-                Verdict::Reject
-            }
-        };
-    }
-    let Some(spec) = roster.get(sender) else {
+    if sender != CLOCK {
         rej.unknown_sender += 1;
         return Verdict::Reject;
-    };
-    let Ok(env) = Envelope::from_bytes(bytes) else {
-        // The clock ends the run on an undecodable sample from a member; the observer
-        // ignores it and hears about the failure from the clock.
-        rej.mismatched_key += 1;
-        return Verdict::Reject;
-    };
-    if env.session != session {
-        rej.foreign_session += 1;
-        return Verdict::Reject;
     }
-    if env.sender != sender || env.topic != topic || !spec.outputs.iter().any(|t| t == topic) {
+    let env = match Envelope::from_bytes(bytes) {
+        Ok(env) if env.session != session => {
+            rej.foreign_session += 1;
+            return Verdict::Reject;
+        }
+        Ok(env) if env.sender == CLOCK && env.topic == topic => env,
+        _ => {
+            rej.mismatched_key += 1;
+            return Verdict::Reject;
+        }
+    };
+    let verdict = match topic {
+        "step" => env.open::<StepGrant>().map(Verdict::Grant),
+        "ticks" => env.open::<TickJournal>().map(Verdict::Journal),
+        _ => {
+            rej.mismatched_key += 1;
+            return Verdict::Reject;
+        }
+    };
+    verdict.unwrap_or_else(|_| {
         rej.mismatched_key += 1;
-        return Verdict::Reject;
+        Verdict::Reject
+    })
+}
+
+/// The clock's checks, kept by the observer, on one journaled sample of `tick`: a declared
+/// output of a roster participant, at a tick within the run.
+fn journaled(
+    roster: &Roster,
+    last_tick: u64,
+    tick: u64,
+    s: JournalSample,
+    rej: &mut Rejections,
+) -> Option<TickSample> {
+    let Some(spec) = roster.get(&s.sender) else {
+        rej.unknown_sender += 1;
+        return None;
+    };
+    if !spec.outputs.contains(&s.topic) {
+        rej.mismatched_key += 1;
+        return None;
     }
-    if env.tick > last_tick {
+    if tick > last_tick {
         rej.ahead_of_grant += 1;
-        return Verdict::Reject;
+        return None;
     }
-    Verdict::Keep(
-        env.tick,
-        TickSample {
-            sender: sender.to_string(),
-            topic: topic.to_string(),
-            encoding,
-            flags: env.flags,
-            payload: env.payload,
-        },
-    )
+    Some(TickSample {
+        sender: s.sender,
+        topic: s.topic,
+        encoding: s.encoding,
+        flags: s.flags,
+        payload: s.payload,
+    })
 }
 
 /// Observes a run as the roster's observer `name` and feeds every complete tick to `sink`.
@@ -168,12 +164,11 @@ pub fn run_observer(
     let s = opts.session.as_str();
     let (tx, rx) = channel::<Event>();
     let stx = tx.clone();
-    let _all = session
-        .declare_subscriber(format!("floe/{s}/**"))
+    let _clock = session
+        .declare_subscriber(format!("floe/{s}/{CLOCK}/*"))
         .callback(move |smp| {
             let _ = stx.send(Event::Sample {
                 key: smp.key_expr().as_str().to_string(),
-                encoding: smp.encoding().to_string(),
                 bytes: smp.payload().to_bytes().into_owned(),
             });
         })
@@ -307,18 +302,18 @@ pub fn run_observer(
         match ev {
             Event::Token { key, present } => {
                 if token(&key, present, &mut alive).as_deref() == Some(CLOCK) && ending.is_none() {
+                    // A journal or the last grant may still be on its way (the token's
+                    // undeclaration travels at control priority, ahead of data): keep completing
+                    // what arrives until FAILED_GRACE passes without progress; a late grant
+                    // still decides how the run ended.
                     ending = Some((
-                        collector.next,
+                        u64::MAX,
                         Some(format!("the clock disappeared at tick {}", collector.next)),
                     ));
                     last_progress = Instant::now();
                 }
             }
-            Event::Sample {
-                key,
-                encoding,
-                bytes,
-            } => match check(roster, s, last_tick, &key, encoding, &bytes, &mut rej) {
+            Event::Sample { key, bytes } => match check(s, &key, &bytes, &mut rej) {
                 Verdict::Reject => {}
                 Verdict::Grant(g) => match g.state {
                     ClockState::Running => {}
@@ -332,13 +327,21 @@ pub fn run_observer(
                         last_progress = Instant::now();
                     }
                 },
-                Verdict::Keep(tick, sample) => {
-                    match collector.add(tick, sample) {
-                        Ok(Offer::Kept) => {}
-                        Ok(Offer::Duplicate) => rej.duplicates += 1,
-                        Ok(Offer::Stale) => rej.stale += 1,
-                        // Two payloads for one tick: the clock fails the run; keep the first.
-                        Err(_) => rej.duplicates += 1,
+                Verdict::Journal(journal) => {
+                    for t in journal.ticks {
+                        for smp in t.samples {
+                            let Some(sample) = journaled(roster, last_tick, t.tick, smp, &mut rej)
+                            else {
+                                continue;
+                            };
+                            match collector.add(t.tick, sample) {
+                                Ok(Offer::Kept) => {}
+                                Ok(Offer::Duplicate) => rej.duplicates += 1,
+                                Ok(Offer::Stale) => rej.stale += 1,
+                                // Two payloads for one tick (the clock never journals that).
+                                Err(_) => rej.duplicates += 1,
+                            }
+                        }
                     }
                     if collector.complete(roster, sink) > 0 {
                         last_progress = Instant::now();
@@ -353,7 +356,7 @@ pub fn run_observer(
 mod tests {
     use super::*;
     use floe_bus::{InputSpec, ParticipantSpec};
-    use floe_schemas::{encode, SCHEMA_VERSION};
+    use floe_schemas::{encode, JournalTick, SCHEMA_VERSION};
 
     fn roster() -> Roster {
         Roster {
@@ -371,7 +374,7 @@ mod tests {
         }
     }
 
-    fn env(session: &str, sender: &str, topic: &str, tick: u64) -> Vec<u8> {
+    fn env(session: &str, sender: &str, topic: &str, tick: u64, payload: Vec<u8>) -> Vec<u8> {
         Envelope {
             schema_version: SCHEMA_VERSION,
             session: session.into(),
@@ -380,76 +383,122 @@ mod tests {
             tick,
             sim_time_ns: tick * 40_000_000,
             flags: 0,
-            payload: vec![1, 2, 3],
+            payload,
         }
         .to_bytes()
         .unwrap()
     }
 
-    /// The observer applies the clock's checks: session, sender/topic against the key, the
-    /// roster's outputs, the schema version, the run's last tick.
+    fn sample(sender: &str, topic: &str) -> JournalSample {
+        JournalSample {
+            sender: sender.into(),
+            topic: topic.into(),
+            encoding: "floe.PlantTruth.v1".into(),
+            flags: 0,
+            payload: vec![1, 2, 3],
+        }
+    }
+
+    /// The observer applies the clock's checks to what the clock sends (session, sender and
+    /// topic against the key, the schema version, the payload's type) and keeps the clock's
+    /// checks on every journaled sample (a roster participant's declared output, a tick within
+    /// the run).
     #[test]
     fn envelope_checks() {
-        let r = roster();
         let mut rej = Rejections::default();
-        let mut c =
-            |key: &str, bytes: Vec<u8>| check(&r, "s1", 100, key, String::new(), &bytes, &mut rej);
-        assert!(matches!(
-            c("floe/s1/plant/truth", env("s1", "plant", "truth", 3)),
-            Verdict::Keep(3, _)
-        ));
-        assert_eq!(
-            c("floe/s1/plant/truth", env("s2", "plant", "truth", 3)),
-            Verdict::Reject
-        );
-        assert_eq!(
-            c("floe/s1/plant/truth", env("s1", "sensors", "truth", 3)),
-            Verdict::Reject
-        );
-        assert_eq!(
-            c("floe/s1/plant/other", env("s1", "plant", "other", 3)),
-            Verdict::Reject
-        );
-        assert_eq!(
-            c("floe/s1/ghost/truth", env("s1", "ghost", "truth", 3)),
-            Verdict::Reject
-        );
-        assert_eq!(
-            c("floe/s1/plant/truth", env("s1", "plant", "truth", 101)),
-            Verdict::Reject
-        );
-        let mut wrong = env("s1", "plant", "truth", 3);
-        wrong[0] ^= 0xff;
-        assert_eq!(c("floe/s1/plant/truth", wrong), Verdict::Reject);
-        assert_eq!(c("floe/s1/plant/truth", vec![1, 2]), Verdict::Reject);
-        let grant = Envelope {
-            schema_version: SCHEMA_VERSION,
-            session: "s1".into(),
-            sender: CLOCK.into(),
-            topic: "step".into(),
-            tick: 9,
-            sim_time_ns: 0,
-            flags: 0,
-            payload: encode(&StepGrant {
-                through_tick: 9,
-                state: ClockState::Finished,
-                reason: "last tick reached".into(),
-            })
-            .unwrap(),
-        }
-        .to_bytes()
+        let grant = encode(&StepGrant {
+            through_tick: 9,
+            state: ClockState::Finished,
+            reason: "last tick reached".into(),
+        })
         .unwrap();
+        let journal = TickJournal {
+            ticks: vec![JournalTick {
+                tick: 3,
+                samples: vec![sample("plant", "truth")],
+            }],
+        };
+        let jbytes = encode(&journal).unwrap();
+        let mut c = |key: &str, bytes: Vec<u8>| check("s1", key, &bytes, &mut rej);
         assert!(matches!(
-            c("floe/s1/clock/step", grant),
+            c(
+                "floe/s1/clock/step",
+                env("s1", CLOCK, "step", 9, grant.clone())
+            ),
             Verdict::Grant(StepGrant {
                 through_tick: 9,
                 state: ClockState::Finished,
                 ..
             })
         ));
+        assert_eq!(
+            c(
+                "floe/s1/clock/ticks",
+                env("s1", CLOCK, "ticks", 3, jbytes.clone())
+            ),
+            Verdict::Journal(journal)
+        );
+        // Another session; a participant's key; the wrong sender or topic in the envelope; a
+        // journal where a grant belongs; an unknown clock topic; garbage; another version.
+        assert_eq!(
+            c(
+                "floe/s1/clock/step",
+                env("s2", CLOCK, "step", 9, grant.clone())
+            ),
+            Verdict::Reject
+        );
+        assert_eq!(
+            c(
+                "floe/s1/plant/truth",
+                env("s1", "plant", "truth", 3, vec![1])
+            ),
+            Verdict::Reject
+        );
+        assert_eq!(
+            c(
+                "floe/s1/clock/step",
+                env("s1", "plant", "step", 9, grant.clone())
+            ),
+            Verdict::Reject
+        );
+        assert_eq!(
+            c(
+                "floe/s1/clock/ticks",
+                env("s1", CLOCK, "step", 9, grant.clone())
+            ),
+            Verdict::Reject
+        );
+        assert_eq!(
+            c(
+                "floe/s1/clock/step",
+                env("s1", CLOCK, "step", 9, jbytes.clone())
+            ),
+            Verdict::Reject
+        );
+        assert_eq!(
+            c(
+                "floe/s1/clock/other",
+                env("s1", CLOCK, "other", 9, grant.clone())
+            ),
+            Verdict::Reject
+        );
+        assert_eq!(c("floe/s1/clock/step", vec![1, 2]), Verdict::Reject);
+        let mut wrong = env("s1", CLOCK, "step", 9, grant);
+        wrong[0] ^= 0xff;
+        assert_eq!(c("floe/s1/clock/step", wrong), Verdict::Reject);
         assert_eq!(rej.foreign_session, 1);
         assert_eq!(rej.unknown_sender, 1);
-        assert_eq!(rej.ahead_of_grant, 1);
-        assert_eq!(rej.mismatched_key, 4);
+        assert_eq!(rej.mismatched_key, 6);
+
+        let r = roster();
+        let mut rej = Rejections::default();
+        assert!(journaled(&r, 100, 3, sample("plant", "truth"), &mut rej).is_some());
+        assert!(journaled(&r, 100, 3, sample("ghost", "truth"), &mut rej).is_none());
+        assert!(journaled(&r, 100, 3, sample("plant", "other"), &mut rej).is_none());
+        assert!(journaled(&r, 100, 101, sample("plant", "truth"), &mut rej).is_none());
+        assert_eq!(
+            (rej.unknown_sender, rej.mismatched_key, rej.ahead_of_grant),
+            (1, 1, 1)
+        );
     }
 }
