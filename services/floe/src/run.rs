@@ -267,37 +267,62 @@ fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -
     }
 }
 
-/// The in-process recorder on its own thread: the clock's thread hands it each tick (a copy
-/// of the samples, a few kB) through a bounded queue, so recording overlaps the co-simulation
-/// on a second core instead of adding to every tick.
+/// Ticks handed to the in-process recorder thread at once.
+type TickBatch = Vec<(u64, u64, TickSamples)>;
+
+/// The in-process recorder on its own thread: the clock's thread hands it the ticks (a copy
+/// of the samples, a few kB each) in batches of [`RecorderThread::BATCH`] through a bounded
+/// queue, so recording overlaps the co-simulation on a second core instead of adding to every
+/// tick, and the recorder thread wakes once per batch, not once per tick.
 struct RecorderThread {
-    tx: Option<std::sync::mpsc::SyncSender<(u64, u64, TickSamples)>>,
+    tx: Option<std::sync::mpsc::SyncSender<TickBatch>>,
+    batch: TickBatch,
     handle: Option<std::thread::JoinHandle<floe_recorder::Recorder>>,
 }
 
 impl RecorderThread {
-    /// Ticks queued before the clock waits for the recorder (bounds the memory).
-    const QUEUE: usize = 2048;
+    /// Ticks per hand-off.
+    const BATCH: usize = 64;
+    /// Batches queued before the clock waits for the recorder (bounds the memory: 2,048 ticks).
+    const QUEUE: usize = 32;
 
     fn start(mut rec: floe_recorder::Recorder) -> Result<RecorderThread> {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<(u64, u64, TickSamples)>(Self::QUEUE);
+        let (tx, rx) = std::sync::mpsc::sync_channel::<TickBatch>(Self::QUEUE);
         let handle = std::thread::Builder::new()
             .name("recorder".into())
             .spawn(move || {
-                for (tick, ns, samples) in rx {
-                    rec.on_tick(tick, ns, &samples);
+                for batch in rx {
+                    for (tick, ns, samples) in batch {
+                        rec.on_tick(tick, ns, &samples);
+                    }
                 }
                 rec
             })
             .context("starting the recorder thread")?;
         Ok(RecorderThread {
             tx: Some(tx),
+            batch: Vec::with_capacity(Self::BATCH),
             handle: Some(handle),
         })
     }
 
+    /// Hands the pending ticks to the thread.
+    fn hand_off(&mut self) {
+        if self.batch.is_empty() {
+            return;
+        }
+        let batch = std::mem::replace(&mut self.batch, Vec::with_capacity(Self::BATCH));
+        if let Some(tx) = &self.tx {
+            if tx.send(batch).is_err() {
+                // The thread is gone (it panicked): finish() reports it.
+                self.tx = None;
+            }
+        }
+    }
+
     /// Waits for every queued tick, then logs `failure` (if any) and closes the recording.
     fn finish(&mut self, failure: Option<&str>) {
+        self.hand_off();
         self.tx.take();
         let Some(h) = self.handle.take() else { return };
         match h.join() {
@@ -322,10 +347,10 @@ impl RecorderThread {
 
 impl TickSink for RecorderThread {
     fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
-        if let Some(tx) = &self.tx {
-            if tx.send((tick, sim_time_ns, samples.clone())).is_err() {
-                // The thread is gone (it panicked): finish() reports it.
-                self.tx = None;
+        if self.tx.is_some() {
+            self.batch.push((tick, sim_time_ns, samples.clone()));
+            if self.batch.len() >= Self::BATCH {
+                self.hand_off();
             }
         }
     }
