@@ -337,7 +337,7 @@ class StepGrant:
 class TickJournal:
     """clock → observers: consecutive complete ticks, in order, exactly as the clock fed them
     to its digest and bus log. The clock sends one when it holds 250 ticks or 256 KiB, every
-    100 ms of wall time, and before its `Finished` or `Failed` grant, so an observer (the
+    50 ms of wall time, and before its `Finished` or `Failed` grant, so an observer (the
     recorder) gets every sample without each participant publishing to it.
     """
     ticks: list[JournalTick]

@@ -247,7 +247,10 @@ def test_killed_run_keeps_bus_log_and_recording(floe, py_env, short, tmp_path, v
     """SIGKILL a process at tick 700 (28 s): the run aborts; bus.log and recording.rrd hold every
     tick up to the crash. When the plant, say, dies, the recorder completes the ticks before it
     and closes the file (rrd verify passes). When the recorder itself dies, the file has no footer
-    but stays readable up to the last batch it wrote (rerun batches at most ~0.2 s of wall time)."""
+    but stays readable up to the last batch it wrote: the clock journals complete ticks to it every
+    50 ms and it sends its columns every 0.2 s of wall time, so it may be ≈ 0.25 s of ticks behind
+    the clock (86–208 ticks in five runs here): the test asks for at least half the ticks before
+    the kill."""
     run = tmp_path / "run"
     r = run_floe(floe, ["run", str(short), "--quiet", "--out", str(run), "--kill", f"{victim}@700"], py_env, 180)
     assert r.returncode == 1 and "loss of contact" in r.stdout + r.stderr, r.stderr
@@ -264,7 +267,7 @@ def test_killed_run_keeps_bus_log_and_recording(floe, py_env, short, tmp_path, v
     ticks, _ = series(st, "/plots/depth/true")
     if victim == "recorder":
         # Readable, without footer, up to the last batch the recorder wrote before it died.
-        assert ticks[-1] >= 500, ticks[-1]
+        assert ticks[-1] >= 350, ticks[-1]
         assert_matches_csv(st, run, cut=True)
     else:
         verify(run / "recording.rrd", tmp_path)

@@ -64,7 +64,7 @@ schema_struct! {
 schema_struct! {
     /// clock → observers: consecutive complete ticks, in order, exactly as the clock fed them
     /// to its digest and bus log. The clock sends one when it holds 250 ticks or 256 KiB, every
-    /// 100 ms of wall time, and before its `Finished` or `Failed` grant, so an observer (the
+    /// 50 ms of wall time, and before its `Finished` or `Failed` grant, so an observer (the
     /// recorder) gets every sample without each participant publishing to it.
     pub struct TickJournal {
         /// The ticks, ascending and without gaps.
@@ -76,5 +76,5 @@ impl BusSample for TickJournal {
     const NAME: &'static str = "TickJournal";
     const SENDER: &'static str = "clock";
     const TOPIC: &'static str = "ticks";
-    const RATE: &'static str = "every 250 ticks or 100 ms of wall time";
+    const RATE: &'static str = "every 250 ticks or 50 ms of wall time";
 }

@@ -677,7 +677,7 @@ pub const JOURNAL_TICKS: usize = 250;
 /// …or this many payload bytes (well inside [`floe_schemas::MAX_SAMPLE_BYTES`])…
 pub const JOURNAL_BYTES: usize = 256 * 1024;
 /// …or when its oldest tick has waited this long (what a live viewer lags at most).
-pub const JOURNAL_PERIOD: Duration = Duration::from_millis(100);
+pub const JOURNAL_PERIOD: Duration = Duration::from_millis(50);
 
 /// The clock's sink: every complete tick goes to the run's sink and, when the roster has
 /// observers, into the journal the clock sends them (so no participant publishes to an

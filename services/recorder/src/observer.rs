@@ -7,9 +7,9 @@
 //!    `Roster::observers` and does not start tick 0 before they are ready, so the observer
 //!    misses no journal.
 //! 2. **Ticks.** The clock sends every tick it completes in a [`TickJournal`] on
-//!    `floe/<s>/clock/ticks` (every 250 ticks or 100 ms, and before it ends the run). The
+//!    `floe/<s>/clock/ticks` (every 250 ticks or 50 ms, and before it ends the run). The
 //!    observer does not subscribe to the participants' samples: with one subscriber fewer on
-//!    every key, no participant publishes to it, and one journal message replaces ≈ 1,250
+//!    every key, no participant publishes to it, and one journal message replaces up to 1,250
 //!    sample messages. The journal's envelope must decode with this build's schema version
 //!    and carry this session, the clock as sender and the key's topic; each journaled sample
 //!    must be a declared output of a roster participant at a tick within the run. Anything
