@@ -213,7 +213,8 @@ class Observer:
     def records(self, idle_timeout_s: float | None = None) -> Iterator[Record]:
         """Every sample of the session as it arrives (the clock's included: grants decoded as
         StepGrant on ``clock/step``, and, when the run has observers such as the recorder, its
-        TickJournal on ``clock/ticks``: every complete tick again, in batches), until the clock finishes, fails or disappears, or nothing arrives for
+        TickJournal on ``clock/ticks``: every complete tick again, in batches, the last one
+        with the end grant), until the clock finishes, fails or disappears, or nothing arrives for
         `idle_timeout_s` (default join timeout + 4 × tick timeout)."""
         o = self.options
         idle = o.join_timeout_s + 4 * o.tick_timeout_s if idle_timeout_s is None else idle_timeout_s

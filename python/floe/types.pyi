@@ -337,11 +337,17 @@ class StepGrant:
 class TickJournal:
     """clock → observers: consecutive complete ticks, in order, exactly as the clock fed them
     to its digest and bus log. The clock sends one when it holds 250 ticks or 256 KiB, every
-    50 ms of wall time, and before its `Finished` or `Failed` grant, so an observer (the
-    recorder) gets every sample without each participant publishing to it.
+    50 ms of wall time, and a last one carrying the grant that ends the run, just before it
+    publishes that grant to the participants. So an observer (the recorder) gets every
+    sample, and how the run ended, from this one key: no participant publishes to it and it
+    does not wake for the clock's running grants.
     """
     ticks: list[JournalTick]
     """The ticks, ascending and without gaps."""
+    end: StepGrant | None
+    """In the clock's last journal: its `Finished` or `Failed` grant, the same one it then
+    publishes on `clock/step`. `None` in every other journal.
+    """
 
 @dataclass(slots=True)
 class TruthSubstep:

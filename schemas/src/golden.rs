@@ -176,8 +176,9 @@ pub fn step_grant() -> StepGrant {
     }
 }
 
-/// A representative [`TickJournal`]: two ticks, one carrying the golden [`StepGrant`]'s bytes
-/// as a payload (any payload travels unchanged).
+/// A representative [`TickJournal`]: the last of a run, two ticks (one carrying a golden
+/// [`ChainValue`]'s bytes as a payload: any payload travels unchanged) and the golden
+/// [`StepGrant`] that ends the run.
 pub fn tick_journal() -> TickJournal {
     TickJournal {
         ticks: vec![
@@ -196,6 +197,7 @@ pub fn tick_journal() -> TickJournal {
                 samples: vec![],
             },
         ],
+        end: Some(step_grant()),
     }
 }
 

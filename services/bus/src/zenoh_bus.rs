@@ -18,8 +18,9 @@
 //!    carries FLAG_END_OF_RUN, by publishing a `Finished` grant. When the roster has observers
 //!    (the recorder), the clock also sends them every tick it completes in a [`TickJournal`]
 //!    on `floe/<s>/clock/ticks` ([`JOURNAL_TICKS`], [`JOURNAL_BYTES`] or [`JOURNAL_PERIOD`],
-//!    whichever comes first, and before its `Finished` or `Failed` grant): observers subscribe
-//!    to the clock's keys only, so no participant publishes to them.
+//!    whichever comes first); its last journal carries the `Finished` or `Failed` grant and goes
+//!    out just before that grant. Observers subscribe to `floe/<s>/clock/ticks` only, so no
+//!    participant publishes to them and they do not wake for the running grants.
 //! 4. **Failure.** A member's `alive` token disappearing (process exit, kill), a tick that does
 //!    not complete within the tick timeout (a frozen participant), a sample on a member's key
 //!    that does not decode or has another schema version, or two different payloads for one
@@ -724,16 +725,25 @@ impl Journaling<'_> {
 }
 
 impl ClockBus<'_> {
-    /// Sends what the journal holds (nothing when it is empty or there are no observers).
-    fn send_journal(&self, j: &mut Journaling, dt_ns: u64) -> Result<(), BusError> {
+    /// Sends what the journal holds, with `end` when it is the last (nothing when it is empty
+    /// and not the last, or when there are no observers).
+    fn send_journal(
+        &self,
+        j: &mut Journaling,
+        dt_ns: u64,
+        end: Option<&StepGrant>,
+    ) -> Result<(), BusError> {
         let (Some(publisher), Some(ticks)) = (&self.journal, &mut j.ticks) else {
             return Ok(());
         };
-        let Some(last) = ticks.last().map(|t| t.tick) else {
-            return Ok(());
+        let last = match (ticks.last(), end) {
+            (Some(t), _) => t.tick,
+            (None, Some(g)) => g.through_tick,
+            (None, None) => return Ok(()),
         };
         let journal = TickJournal {
             ticks: std::mem::take(ticks),
+            end: end.cloned(),
         };
         j.bytes = 0;
         j.oldest = None;
@@ -750,8 +760,11 @@ impl ClockBus<'_> {
         publish_envelope(publisher, &env, TickJournal::NAME)
     }
 
-    fn grant(
+    /// Ends the run: the last journal carries the end grant to the observers, then the grant
+    /// goes to the participants.
+    fn end(
         &self,
+        j: &mut Journaling,
         through_tick: u64,
         state: ClockState,
         reason: &str,
@@ -762,15 +775,31 @@ impl ClockBus<'_> {
             state,
             reason: reason.to_string(),
         };
+        let journal = self.send_journal(j, dt_ns, Some(&g));
+        self.publish_grant(&g, dt_ns)?;
+        journal
+    }
+
+    /// Grants the participants the ticks up to `through_tick`.
+    fn grant(&self, through_tick: u64, dt_ns: u64) -> Result<(), BusError> {
+        let g = StepGrant {
+            through_tick,
+            state: ClockState::Running,
+            reason: String::new(),
+        };
+        self.publish_grant(&g, dt_ns)
+    }
+
+    fn publish_grant(&self, g: &StepGrant, dt_ns: u64) -> Result<(), BusError> {
         let env = Envelope {
             schema_version: SCHEMA_VERSION,
             session: self.session_id.clone(),
             sender: CLOCK.into(),
             topic: StepGrant::TOPIC.into(),
-            tick: through_tick,
-            sim_time_ns: through_tick * dt_ns,
+            tick: g.through_tick,
+            sim_time_ns: g.through_tick * dt_ns,
             flags: 0,
-            payload: encode(&g).map_err(|e| BusError::Zenoh(e.to_string()))?,
+            payload: encode(g).map_err(|e| BusError::Zenoh(e.to_string()))?,
         };
         publish_envelope(&self.publisher, &env, StepGrant::NAME)
     }
@@ -791,13 +820,14 @@ fn clock_loop(
     let (tx, rx): (Sender<Event>, Receiver<Event>) = channel();
     let _all = subscribe(&session, &format!("floe/{s}/**"), &tx)?;
     let _tokens = watch_tokens(&session, s, &tx)?;
+    let observed = !roster.observers.is_empty();
     let bus = ClockBus {
         publisher: declare_publisher(
             &session,
             floe_schemas::key(s, CLOCK, StepGrant::TOPIC),
             StepGrant::NAME,
         )?,
-        journal: if roster.observers.is_empty() {
+        journal: if !observed {
             None
         } else {
             Some(
@@ -816,7 +846,7 @@ fn clock_loop(
         session_id: s.to_string(),
     };
     let mut sink = Journaling {
-        ticks: (!roster.observers.is_empty()).then(Vec::new),
+        ticks: observed.then(Vec::new),
         inner: sink,
         bytes: 0,
         oldest: None,
@@ -855,15 +885,14 @@ fn clock_loop(
 
     let window = cfg.window.max(1);
     let mut through = collector.final_tick.min(window - 1);
-    bus.grant(through, ClockState::Running, "", cfg.dt_ns)?;
+    bus.grant(through, cfg.dt_ns)?;
     collector.started = Some(Instant::now());
     let mut last_progress = Instant::now();
     let mut last_watch = Instant::now();
-    // Observers get every complete tick before the grant that ends the run.
+    // Observers get every complete tick, and the end, in the last journal (`ClockBus::end`).
     let fail =
         |bus: &ClockBus, j: &mut Journaling, e: BusError, tick: u64| -> Result<(), BusError> {
-            let _ = bus.send_journal(j, cfg.dt_ns);
-            let _ = bus.grant(tick, ClockState::Failed, &e.to_string(), cfg.dt_ns);
+            let _ = bus.end(j, tick, ClockState::Failed, &e.to_string(), cfg.dt_ns);
             // As after `Finished`: a moment for both to leave before the session closes.
             std::thread::sleep(Duration::from_millis(20));
             Err(e)
@@ -987,7 +1016,7 @@ fn clock_loop(
                 if loss.is_none() && collector.complete(roster, &mut sink) > 0 {
                     last_progress = Instant::now();
                     if sink.due() {
-                        bus.send_journal(&mut sink, cfg.dt_ns)?;
+                        bus.send_journal(&mut sink, cfg.dt_ns, None)?;
                     }
                     let want = collector.final_tick.min(collector.next + window - 1);
                     if collector.finished() {
@@ -997,7 +1026,7 @@ fn clock_loop(
                         && (want - through >= window / 2 || want == collector.final_tick)
                     {
                         through = want;
-                        bus.grant(through, ClockState::Running, "", cfg.dt_ns)?;
+                        bus.grant(through, cfg.dt_ns)?;
                     }
                 }
             }
@@ -1008,8 +1037,8 @@ fn clock_loop(
     } else {
         "last tick reached"
     };
-    bus.send_journal(&mut sink, cfg.dt_ns)?;
-    bus.grant(
+    bus.end(
+        &mut sink,
         collector.final_tick,
         ClockState::Finished,
         reason,

@@ -1,25 +1,27 @@
 //! A read-only observer of a distributed run over Zenoh (the recorder's process).
 //!
 //! Protocol (the observer's part of the one in `floe_bus::zenoh_bus`):
-//! 1. **Join.** Subscribe to the clock's keys `floe/<s>/clock/*`, then declare
+//! 1. **Join.** Subscribe to the clock's journal `floe/<s>/clock/ticks`, then declare
 //!    `floe/<s>/<name>/alive`. Once the `alive` tokens of every roster member and of the clock
 //!    are seen, declare `floe/<s>/<name>/ready`. The clock lists observers in
 //!    `Roster::observers` and does not start tick 0 before they are ready, so the observer
 //!    misses no journal.
 //! 2. **Ticks.** The clock sends every tick it completes in a [`TickJournal`] on
-//!    `floe/<s>/clock/ticks` (every 250 ticks or 50 ms, and before it ends the run). The
-//!    observer does not subscribe to the participants' samples: with one subscriber fewer on
-//!    every key, no participant publishes to it, and one journal message replaces up to 1,250
-//!    sample messages. The journal's envelope must decode with this build's schema version
+//!    `floe/<s>/clock/ticks` (every 250 ticks or 50 ms, and a last one as it ends the run).
+//!    The observer subscribes neither to the participants' samples nor to the clock's grants:
+//!    with one subscriber fewer on every key, no participant publishes to it, one journal
+//!    message replaces up to 1,250 sample messages, and it does not wake for the ≈ 6,000
+//!    running grants of a thesis mission. The journal's envelope must decode with this build's schema version
 //!    and carry this session, the clock as sender and the key's topic; each journaled sample
 //!    must be a declared output of a roster participant at a tick within the run. Anything
 //!    else is rejected and counted, never used. Samples are completed per tick in order by the
 //!    same [`TickCollector`] the clock uses (so the observer's digest equals the run's,
 //!    checked anew from the payloads) and handed to the sink.
-//! 3. **End.** A `Finished` grant for tick T: complete every tick up to T, then return. A
-//!    `Failed` grant at tick T (the clock's first incomplete tick): complete what arrives of
-//!    ticks < T for a short grace, then return with the clock's reason. The clock's `alive`
-//!    token disappearing ends the observation the same way. The observer never publishes a
+//! 3. **End.** The clock's last journal carries the grant that ends the run. `Finished` for
+//!    tick T: complete every tick up to T, then return. `Failed` at tick T (the clock's first
+//!    incomplete tick): complete what arrives of ticks < T for a short grace, then return with
+//!    the clock's reason. The clock's `alive` token disappearing (a clock that dies without a
+//!    last journal) ends the observation the same way. The observer never publishes a
 //!    sample: it cannot change the run.
 
 use std::collections::BTreeSet;
@@ -30,7 +32,7 @@ use floe_bus::{
     open_session, BusError, BusOptions, Offer, Rejections, Roster, RunSummary, TickCollector,
     TickSample, TickSink, CLOCK,
 };
-use floe_schemas::{ClockState, Envelope, JournalSample, StepGrant, TickJournal};
+use floe_schemas::{BusSample, ClockState, Envelope, JournalSample, TickJournal};
 use zenoh::sample::SampleKind;
 use zenoh::Wait;
 
@@ -65,52 +67,34 @@ fn split_key<'a>(key: &'a str, session: &str) -> Option<(&'a str, &'a str)> {
     (!topic.contains('/')).then_some((name, topic))
 }
 
-/// What to do with one sample.
-#[derive(Debug, PartialEq)]
-enum Verdict {
-    /// A clock grant.
-    Grant(StepGrant),
-    /// The clock's journal of complete ticks.
-    Journal(TickJournal),
-    /// Rejected (counted).
-    Reject,
-}
-
-/// The checks on one sample on the clock's keys, as a pure function: the envelope must decode
-/// and name this session, the clock and the key's topic; `step` carries a grant, `ticks` a
-/// journal.
-fn check(session: &str, key: &str, bytes: &[u8], rej: &mut Rejections) -> Verdict {
+/// The checks on one sample on the clock's journal key, as a pure function: the envelope must
+/// decode and name this session, the clock and the key's topic, and carry a [`TickJournal`].
+/// `None` when rejected (counted).
+fn check(session: &str, key: &str, bytes: &[u8], rej: &mut Rejections) -> Option<TickJournal> {
     let Some((sender, topic)) = split_key(key, session) else {
         rej.unknown_sender += 1;
-        return Verdict::Reject;
+        return None;
     };
     if sender != CLOCK {
         rej.unknown_sender += 1;
-        return Verdict::Reject;
+        return None;
     }
     let env = match Envelope::from_bytes(bytes) {
         Ok(env) if env.session != session => {
             rej.foreign_session += 1;
-            return Verdict::Reject;
+            return None;
         }
-        Ok(env) if env.sender == CLOCK && env.topic == topic => env,
+        Ok(env) if env.sender == CLOCK && env.topic == topic && topic == TickJournal::TOPIC => env,
         _ => {
             rej.mismatched_key += 1;
-            return Verdict::Reject;
+            return None;
         }
     };
-    let verdict = match topic {
-        "step" => env.open::<StepGrant>().map(Verdict::Grant),
-        "ticks" => env.open::<TickJournal>().map(Verdict::Journal),
-        _ => {
-            rej.mismatched_key += 1;
-            return Verdict::Reject;
-        }
-    };
-    verdict.unwrap_or_else(|_| {
+    let journal = env.open::<TickJournal>().ok();
+    if journal.is_none() {
         rej.mismatched_key += 1;
-        Verdict::Reject
-    })
+    }
+    journal
 }
 
 /// The clock's checks, kept by the observer, on one journaled sample of `tick`: a declared
@@ -165,7 +149,7 @@ pub fn run_observer(
     let (tx, rx) = channel::<Event>();
     let stx = tx.clone();
     let _clock = session
-        .declare_subscriber(format!("floe/{s}/{CLOCK}/*"))
+        .declare_subscriber(floe_schemas::key(s, CLOCK, TickJournal::TOPIC))
         .callback(move |smp| {
             let _ = stx.send(Event::Sample {
                 key: smp.key_expr().as_str().to_string(),
@@ -313,41 +297,47 @@ pub fn run_observer(
                     last_progress = Instant::now();
                 }
             }
-            Event::Sample { key, bytes } => match check(s, &key, &bytes, &mut rej) {
-                Verdict::Reject => {}
-                Verdict::Grant(g) => match g.state {
-                    ClockState::Running => {}
-                    ClockState::Finished => {
+            Event::Sample { key, bytes } => {
+                let Some(journal) = check(s, &key, &bytes, &mut rej) else {
+                    continue;
+                };
+                for t in journal.ticks {
+                    for smp in t.samples {
+                        let Some(sample) = journaled(roster, last_tick, t.tick, smp, &mut rej)
+                        else {
+                            continue;
+                        };
+                        match collector.add(t.tick, sample) {
+                            Ok(Offer::Kept) => {}
+                            Ok(Offer::Duplicate) => rej.duplicates += 1,
+                            Ok(Offer::Stale) => rej.stale += 1,
+                            // Two payloads for one tick (the clock never journals that).
+                            Err(_) => rej.duplicates += 1,
+                        }
+                    }
+                }
+                if collector.complete(roster, sink) > 0 {
+                    last_progress = Instant::now();
+                }
+                match journal.end {
+                    None => {}
+                    Some(g) if g.state == ClockState::Finished => {
                         collector.final_tick = collector.final_tick.min(g.through_tick);
                         ending = Some((g.through_tick, None));
                         last_progress = Instant::now();
                     }
-                    ClockState::Failed => {
-                        ending = Some((g.through_tick, Some(g.reason)));
-                        last_progress = Instant::now();
-                    }
-                },
-                Verdict::Journal(journal) => {
-                    for t in journal.ticks {
-                        for smp in t.samples {
-                            let Some(sample) = journaled(roster, last_tick, t.tick, smp, &mut rej)
-                            else {
-                                continue;
-                            };
-                            match collector.add(t.tick, sample) {
-                                Ok(Offer::Kept) => {}
-                                Ok(Offer::Duplicate) => rej.duplicates += 1,
-                                Ok(Offer::Stale) => rej.stale += 1,
-                                // Two payloads for one tick (the clock never journals that).
-                                Err(_) => rej.duplicates += 1,
-                            }
-                        }
-                    }
-                    if collector.complete(roster, sink) > 0 {
+                    Some(g) => {
+                        let reason = match g.state {
+                            ClockState::Failed => g.reason,
+                            // A last journal always ends the run: `Running` there is the
+                            // clock's bug, reported as such rather than waited out.
+                            _ => format!("the clock's last journal carries {:?}", g.state),
+                        };
+                        ending = Some((g.through_tick, Some(reason)));
                         last_progress = Instant::now();
                     }
                 }
-            },
+            }
         }
     }
 }
@@ -356,7 +346,7 @@ pub fn run_observer(
 mod tests {
     use super::*;
     use floe_bus::{InputSpec, ParticipantSpec};
-    use floe_schemas::{encode, JournalTick, SCHEMA_VERSION};
+    use floe_schemas::{encode, JournalTick, StepGrant, SCHEMA_VERSION};
 
     fn roster() -> Roster {
         Roster {
@@ -400,95 +390,101 @@ mod tests {
     }
 
     /// The observer applies the clock's checks to what the clock sends (session, sender and
-    /// topic against the key, the schema version, the payload's type) and keeps the clock's
-    /// checks on every journaled sample (a roster participant's declared output, a tick within
-    /// the run).
+    /// topic against the key, the schema version, the payload's type), takes nothing but the
+    /// journal, and keeps the clock's checks on every journaled sample (a roster participant's
+    /// declared output, a tick within the run).
     #[test]
     fn envelope_checks() {
         let mut rej = Rejections::default();
-        let grant = encode(&StepGrant {
+        let end = StepGrant {
             through_tick: 9,
             state: ClockState::Finished,
             reason: "last tick reached".into(),
-        })
-        .unwrap();
+        };
+        let grant = encode(&end).unwrap();
         let journal = TickJournal {
             ticks: vec![JournalTick {
                 tick: 3,
                 samples: vec![sample("plant", "truth")],
             }],
+            end: None,
+        };
+        let last = TickJournal {
+            ticks: vec![],
+            end: Some(end),
         };
         let jbytes = encode(&journal).unwrap();
         let mut c = |key: &str, bytes: Vec<u8>| check("s1", key, &bytes, &mut rej);
-        assert!(matches!(
-            c(
-                "floe/s1/clock/step",
-                env("s1", CLOCK, "step", 9, grant.clone())
-            ),
-            Verdict::Grant(StepGrant {
-                through_tick: 9,
-                state: ClockState::Finished,
-                ..
-            })
-        ));
         assert_eq!(
             c(
                 "floe/s1/clock/ticks",
                 env("s1", CLOCK, "ticks", 3, jbytes.clone())
             ),
-            Verdict::Journal(journal)
+            Some(journal)
         );
-        // Another session; a participant's key; the wrong sender or topic in the envelope; a
-        // journal where a grant belongs; an unknown clock topic; garbage; another version.
         assert_eq!(
             c(
-                "floe/s1/clock/step",
-                env("s2", CLOCK, "step", 9, grant.clone())
+                "floe/s1/clock/ticks",
+                env("s1", CLOCK, "ticks", 9, encode(&last).unwrap())
             ),
-            Verdict::Reject
+            Some(last)
+        );
+        // Another session; a participant's key; the wrong sender or topic in the envelope; a
+        // grant where a journal belongs; the grant key; an unknown clock topic; garbage;
+        // another version.
+        assert_eq!(
+            c(
+                "floe/s1/clock/ticks",
+                env("s2", CLOCK, "ticks", 3, jbytes.clone())
+            ),
+            None
         );
         assert_eq!(
             c(
                 "floe/s1/plant/truth",
                 env("s1", "plant", "truth", 3, vec![1])
             ),
-            Verdict::Reject
-        );
-        assert_eq!(
-            c(
-                "floe/s1/clock/step",
-                env("s1", "plant", "step", 9, grant.clone())
-            ),
-            Verdict::Reject
+            None
         );
         assert_eq!(
             c(
                 "floe/s1/clock/ticks",
-                env("s1", CLOCK, "step", 9, grant.clone())
+                env("s1", "plant", "ticks", 3, jbytes.clone())
             ),
-            Verdict::Reject
+            None
         );
         assert_eq!(
             c(
-                "floe/s1/clock/step",
-                env("s1", CLOCK, "step", 9, jbytes.clone())
+                "floe/s1/clock/ticks",
+                env("s1", CLOCK, "step", 3, jbytes.clone())
             ),
-            Verdict::Reject
+            None
+        );
+        assert_eq!(
+            c(
+                "floe/s1/clock/ticks",
+                env("s1", CLOCK, "ticks", 9, grant.clone())
+            ),
+            None
+        );
+        assert_eq!(
+            c("floe/s1/clock/step", env("s1", CLOCK, "step", 9, grant)),
+            None
         );
         assert_eq!(
             c(
                 "floe/s1/clock/other",
-                env("s1", CLOCK, "other", 9, grant.clone())
+                env("s1", CLOCK, "other", 9, jbytes.clone())
             ),
-            Verdict::Reject
+            None
         );
-        assert_eq!(c("floe/s1/clock/step", vec![1, 2]), Verdict::Reject);
-        let mut wrong = env("s1", CLOCK, "step", 9, grant);
+        assert_eq!(c("floe/s1/clock/ticks", vec![1, 2]), None);
+        let mut wrong = env("s1", CLOCK, "ticks", 3, jbytes);
         wrong[0] ^= 0xff;
-        assert_eq!(c("floe/s1/clock/step", wrong), Verdict::Reject);
+        assert_eq!(c("floe/s1/clock/ticks", wrong), None);
         assert_eq!(rej.foreign_session, 1);
         assert_eq!(rej.unknown_sender, 1);
-        assert_eq!(rej.mismatched_key, 6);
+        assert_eq!(rej.mismatched_key, 7);
 
         let r = roster();
         let mut rej = Rejections::default();
