@@ -100,6 +100,54 @@ pub fn key(session: &str, participant: &str, topic: &str) -> String {
     format!("floe/{session}/{participant}/{topic}")
 }
 
+/// Serde for byte vectors as one block (`serialize_bytes` / `deserialize_byte_buf`) instead of
+/// a sequence of `u8`s. Under floe's bincode configuration both are the same bytes on the
+/// wire (a `u64` length, then the bytes), so the golden vectors and the Python codec are
+/// unchanged; a block is copied at once instead of one byte per serde call. A 2 KiB envelope
+/// decodes about 10× and encodes about 14× faster (0.47 against 4.95 µs, 0.26 against 3.62 µs,
+/// `cargo run --release -p floe-schemas --example codec_bench`, one run on the 2-core machine).
+pub mod bytes {
+    use serde::de::{Error, SeqAccess, Visitor};
+    use serde::{Deserializer, Serializer};
+
+    /// `#[serde(with = "crate::codec::bytes")]` on a `Vec<u8>` field.
+    pub fn serialize<S: Serializer>(v: &[u8], s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_bytes(v)
+    }
+
+    /// See [`serialize`].
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<u8>, D::Error> {
+        d.deserialize_byte_buf(Block)
+    }
+
+    struct Block;
+
+    impl<'de> Visitor<'de> for Block {
+        type Value = Vec<u8>;
+
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a byte array")
+        }
+
+        fn visit_bytes<E: Error>(self, v: &[u8]) -> Result<Vec<u8>, E> {
+            Ok(v.to_vec())
+        }
+
+        fn visit_byte_buf<E: Error>(self, v: Vec<u8>) -> Result<Vec<u8>, E> {
+            Ok(v)
+        }
+
+        /// Self-describing formats (JSON) write bytes as a sequence of numbers.
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Vec<u8>, A::Error> {
+            let mut v = Vec::with_capacity(seq.size_hint().unwrap_or(0).min(1 << 16));
+            while let Some(b) = seq.next_element()? {
+                v.push(b);
+            }
+            Ok(v)
+        }
+    }
+}
+
 /// The envelope around every payload on the bus.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Envelope {
@@ -118,6 +166,7 @@ pub struct Envelope {
     /// Bit flags ([`FLAG_END_OF_RUN`]).
     pub flags: u32,
     /// The bincode bytes of the sample type.
+    #[serde(with = "bytes")]
     pub payload: Vec<u8>,
 }
 
@@ -155,5 +204,49 @@ impl Envelope {
     /// Decodes the payload as `T`.
     pub fn open<T: BusSample>(&self) -> Result<T, CodecError> {
         decode(&self.payload, T::NAME)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, PartialEq, Serialize, Deserialize)]
+    struct AsSeq {
+        a: u8,
+        v: Vec<u8>,
+    }
+
+    #[derive(Debug, PartialEq, Serialize, Deserialize)]
+    struct AsBlock {
+        a: u8,
+        #[serde(with = "bytes")]
+        v: Vec<u8>,
+    }
+
+    /// A byte block is the same bytes on the wire as a sequence of `u8` (bincode and JSON), so
+    /// switching a field to [`bytes`] changes no golden vector; a short block is `Truncated`.
+    #[test]
+    fn byte_blocks_are_sequences_on_the_wire() {
+        for v in [vec![], vec![7], (0..=255u8).collect::<Vec<_>>()] {
+            let seq = encode(&AsSeq { a: 1, v: v.clone() }).unwrap();
+            let block = encode(&AsBlock { a: 1, v: v.clone() }).unwrap();
+            assert_eq!(seq, block);
+            let back: AsBlock = decode(&seq, "AsBlock").unwrap();
+            assert_eq!(back.v, v);
+            let json = serde_json::to_string(&AsBlock { a: 1, v: v.clone() }).unwrap();
+            assert_eq!(json, serde_json::to_string(&AsSeq { a: 1, v }).unwrap());
+            assert_eq!(serde_json::from_str::<AsBlock>(&json).unwrap().a, 1);
+        }
+        let mut short = encode(&AsBlock {
+            a: 1,
+            v: vec![1, 2, 3],
+        })
+        .unwrap();
+        short.pop();
+        assert!(matches!(
+            decode::<AsBlock>(&short, "AsBlock"),
+            Err(CodecError::Truncated(_))
+        ));
     }
 }

@@ -138,13 +138,13 @@ macro_rules! schema_struct {
     (
         $(#[doc = $doc:literal])*
         pub struct $name:ident {
-            $( $(#[doc = $fdoc:literal])* pub $field:ident : $ty:ty ),* $(,)?
+            $( $(#[doc = $fdoc:literal])* $(#[serde $sattr:tt])? pub $field:ident : $ty:ty ),* $(,)?
         }
     ) => {
         $(#[doc = $doc])*
         #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
         pub struct $name {
-            $( $(#[doc = $fdoc])* pub $field: $ty ),*
+            $( $(#[doc = $fdoc])* $(#[serde $sattr])? pub $field: $ty ),*
         }
         impl $crate::describe::Describe for $name {
             fn type_ref() -> $crate::describe::TypeRef {

@@ -47,6 +47,7 @@ schema_struct! {
         /// The envelope's flags (e.g. end of run).
         pub flags: u32,
         /// The payload, as the sender encoded it.
+        #[serde(with = "crate::codec::bytes")]
         pub payload: Vec<u8>,
     }
 }
