@@ -22,8 +22,11 @@
 //! 5. the peak resident memory (VmHWM at exit) of each service process and of the clock in the
 //!    distributed `uhi-general` run;
 //! 6. the real-time factor of uhi-general with and without the Rerun recorder
-//!    (`floe run --no-recorder`), distributed and in-process, each pair run back to back
-//!    (issue 7's target: the recorder costs ≤ 20 % of the real-time factor).
+//!    (`floe run --no-recorder`), distributed and in-process, in `--recorder-pairs` pairs
+//!    (twice as many in-process), each pair back to back and the order alternating from pair
+//!    to pair; the cost is the median over the pairs, with its range (issue 7's target: the
+//!    recorder costs ≤ 20 % of the real-time factor). One pair moves by ±20 % with the load
+//!    of this 2-core machine, more than the recorder's own cost.
 
 use std::path::PathBuf;
 use std::sync::mpsc::channel;
@@ -346,6 +349,7 @@ fn timed_mission(path: &std::path::Path) -> anyhow::Result<TimedMission> {
 }
 
 /// What `floe run` reported (report.json) and the run's wall time.
+#[derive(Clone)]
 struct MissionRun {
     rtf: f64,
     wall_s: f64,
@@ -355,6 +359,64 @@ struct MissionRun {
     ticks: u64,
     digest: String,
     outcome: String,
+}
+
+/// One with/without-recorder pair.
+struct RecorderPair {
+    rtf_with: f64,
+    rtf_without: f64,
+    cpu_s_with: f64,
+    cpu_s_without: f64,
+    digest_equal: bool,
+    cost: f64,
+}
+
+/// The recorder's cost over several pairs of one kind of run.
+struct RecorderCost {
+    how: &'static str,
+    pairs: Vec<RecorderPair>,
+    median: f64,
+    min: f64,
+    max: f64,
+}
+
+impl RecorderCost {
+    fn of(
+        how: &'static str,
+        runs: &[(MissionRun, MissionRun)],
+        cost: impl Fn(&MissionRun, &MissionRun) -> f64,
+    ) -> RecorderCost {
+        let pairs: Vec<RecorderPair> = runs
+            .iter()
+            .map(|(w, b)| RecorderPair {
+                rtf_with: w.rtf,
+                rtf_without: b.rtf,
+                cpu_s_with: w.cpu_s,
+                cpu_s_without: b.cpu_s,
+                digest_equal: w.digest == b.digest,
+                cost: cost(w, b),
+            })
+            .collect();
+        let costs: Vec<f64> = pairs.iter().map(|p| p.cost).collect();
+        RecorderCost {
+            how,
+            median: median(&costs),
+            min: costs.iter().copied().fold(f64::INFINITY, f64::min),
+            max: costs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            pairs,
+        }
+    }
+}
+
+/// The median (the mean of the middle two for an even count); NaN for none.
+fn median(xs: &[f64]) -> f64 {
+    let mut v = xs.to_vec();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
 }
 
 /// Runs `floe run SCENARIO` as a child process (distributed, or `--in-process`).
@@ -513,12 +575,44 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
         }
         missions.push((stem, dist, inproc));
     }
+    // More pairs, alternating which run goes first (the first pairs were with, then without).
+    let mut pairs: [(&str, Vec<(MissionRun, MissionRun)>); 2] = [
+        (
+            "distributed",
+            vec![(missions[0].1.clone(), bare[0].clone())],
+        ),
+        ("in-process", vec![(missions[0].2.clone(), bare[1].clone())]),
+    ];
+    for (k, (how, runs)) in pairs.iter_mut().enumerate() {
+        let in_process = k == 1;
+        let n = if in_process {
+            2 * a.recorder_pairs
+        } else {
+            a.recorder_pairs
+        };
+        for i in 1..n {
+            eprintln!("floe bench: recorder pair {} of {n} ({how})", i + 1);
+            let dir = |tag: &str| out.join(format!("recorder-pair-{how}-{tag}"));
+            let run = |with: bool| {
+                let tag = if with { "with" } else { "without" };
+                floe_run(&scen("uhi-general"), in_process, &dir(tag), None, with)
+            };
+            let pair = if i % 2 == 1 {
+                let b = run(false)?;
+                (run(true)?, b)
+            } else {
+                let w = run(true)?;
+                (w, run(false)?)
+            };
+            runs.push(pair);
+        }
+    }
     // Cost as a share of the real-time factor without the recorder (≤ 0: no measurable cost).
     let cost = |with: &MissionRun, bare: &MissionRun| 1.0 - with.rtf / bare.rtf.max(1e-9);
-    let rec_cost = [
-        ("distributed", &missions[0].1, &bare[0]),
-        ("in-process", &missions[0].2, &bare[1]),
-    ];
+    let rec_cost: Vec<RecorderCost> = pairs
+        .iter()
+        .map(|(how, runs)| RecorderCost::of(how, runs, cost))
+        .collect();
 
     // 2. The bus floor with the mission's sample size.
     let payload = general.mean_bytes.round() as usize + 64;
@@ -678,16 +772,19 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
             }
         ));
     }
-    for (how, with, bare) in &rec_cost {
-        let c = cost(with, bare);
+    for r in &rec_cost {
         line(format!(
-            "| uhi-general {how}: real time with / without the recorder | {:.0}× / {:.0}× (CPU {:.2} s / {:.2} s): the recorder costs {:.0} % | ≤ 20 % | {} |",
-            with.rtf,
-            bare.rtf,
-            with.cpu_s,
-            bare.cpu_s,
-            c * 100.0,
-            yes(c <= 0.20)
+            "| uhi-general {}: real time with / without the recorder, median of {} pairs | {:.0}× / {:.0}× (CPU {:.2} s / {:.2} s): the recorder costs {:.0} % (pairs {:.0} … {:.0} %) | ≤ 20 % | {} |",
+            r.how,
+            r.pairs.len(),
+            median(&r.pairs.iter().map(|p| p.rtf_with).collect::<Vec<_>>()),
+            median(&r.pairs.iter().map(|p| p.rtf_without).collect::<Vec<_>>()),
+            median(&r.pairs.iter().map(|p| p.cpu_s_with).collect::<Vec<_>>()),
+            median(&r.pairs.iter().map(|p| p.cpu_s_without).collect::<Vec<_>>()),
+            r.median * 100.0,
+            r.min * 100.0,
+            r.max * 100.0,
+            yes(r.median <= 0.20)
         ));
     }
     std::fs::write(out.join("bench.md"), &t)?;
@@ -720,10 +817,13 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
             "jobs1_wall_s": sweep1.wall_s, "jobs2_wall_s": sweep2.wall_s, "speedup": speedup,
             "jobs2_cpu_over_wall": sweep2.cpu_s / sweep2.wall_s.max(1e-9) },
         "peak_rss_kb": rss.iter().map(|(n, k)| (n.clone(), serde_json::json!(k))).collect::<serde_json::Map<_, _>>(),
-        "recorder": rec_cost.iter().map(|(how, with, bare)| serde_json::json!({
-            "run": how, "rtf_with": with.rtf, "rtf_without": bare.rtf,
-            "cpu_s_with": with.cpu_s, "cpu_s_without": bare.cpu_s,
-            "digest_equal": with.digest == bare.digest, "cost": cost(with, bare) })).collect::<Vec<_>>(),
+        "recorder": rec_cost.iter().map(|r| serde_json::json!({
+            "run": r.how, "cost_median": r.median, "cost_min": r.min, "cost_max": r.max,
+            "pairs": r.pairs.iter().map(|p| serde_json::json!({
+                "rtf_with": p.rtf_with, "rtf_without": p.rtf_without,
+                "cpu_s_with": p.cpu_s_with, "cpu_s_without": p.cpu_s_without,
+                "digest_equal": p.digest_equal, "cost": p.cost })).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
     });
     let json = a
         .json

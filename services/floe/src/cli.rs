@@ -166,6 +166,10 @@ pub struct BenchArgs {
     /// The suite: mission duration override of the sweep [s] (default: the scenario's).
     #[arg(long)]
     pub sweep_duration: Option<f64>,
+    /// The suite: with/without-recorder pairs of uhi-general, distributed (each pair ≈ 70 s);
+    /// in-process runs twice as many. The cost reported is the median over the pairs.
+    #[arg(long, default_value_t = 3)]
+    pub recorder_pairs: usize,
     /// The suite: where the runs and bench.json go.
     #[arg(long, default_value = "runs/bench")]
     pub out: PathBuf,
