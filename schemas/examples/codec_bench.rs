@@ -44,19 +44,11 @@ fn main() {
         tick: 7,
         sim_time_ns: 280_000_000,
         flags: 0,
-        payload: payload.clone(),
-    };
-    let seq = SeqEnvelope {
-        schema_version: SCHEMA_VERSION,
-        session: "bench".into(),
-        sender: "sensors".into(),
-        topic: "frame".into(),
-        tick: 7,
-        sim_time_ns: 280_000_000,
-        flags: 0,
         payload,
     };
     let bytes = env.to_bytes().unwrap();
+    // The same bytes read as a sequence of `u8`s, and written back unchanged.
+    let seq: SeqEnvelope = decode(&bytes, "envelope").unwrap();
     assert_eq!(bytes, encode(&seq).unwrap(), "the same bytes on the wire");
     let n = 100_000;
     let dec_block = time(n, || Envelope::from_bytes(&bytes).unwrap().payload.len());
