@@ -61,6 +61,30 @@ fn check(doc: &str) {
         missing.is_empty(),
         "{doc} names paths that do not exist: {missing:?}"
     );
+    let markers: Vec<(usize, &str)> = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| is_merge_marker(l))
+        .map(|(i, l)| (i + 1, l))
+        .collect();
+    assert!(
+        markers.is_empty(),
+        "{doc} holds unresolved merge-conflict markers at (line, text) {markers:?}"
+    );
+}
+
+/// A line git writes around a conflict: `<<<<<<< ours`, `=======`, `>>>>>>> theirs`.
+fn is_merge_marker(line: &str) -> bool {
+    line.starts_with("<<<<<<< ") || line.starts_with(">>>>>>> ") || line == "======="
+}
+
+#[test]
+fn merge_markers_are_recognised() {
+    assert!(is_merge_marker("<<<<<<< HEAD"));
+    assert!(is_merge_marker("======="));
+    assert!(is_merge_marker(">>>>>>> perf"));
+    assert!(!is_merge_marker("## Heading"));
+    assert!(!is_merge_marker("==="));
 }
 
 #[test]
