@@ -92,7 +92,25 @@ pub trait BusSample: Serialize + DeserializeOwned + Describe {
 
 /// The schema name carried in Zenoh's encoding field: `floe.<Type>.v<version>`.
 pub fn encoding_schema(type_name: &str) -> String {
-    format!("floe.{type_name}.v{SCHEMA_VERSION}")
+    // Concatenated, not `format!`: the in-process runner names every sample with it (the
+    // formatting machinery was 4 % of an in-process mission).
+    let mut digits = [0u8; 10];
+    let mut i = digits.len();
+    let mut v = SCHEMA_VERSION;
+    loop {
+        i -= 1;
+        digits[i] = b'0' + (v % 10) as u8;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
+    }
+    let mut s = String::with_capacity(7 + type_name.len() + digits.len() - i);
+    s.push_str("floe.");
+    s.push_str(type_name);
+    s.push_str(".v");
+    s.extend(digits[i..].iter().map(|&d| d as char));
+    s
 }
 
 /// The key expression of a topic: `floe/<session>/<participant>/<topic>`.
@@ -226,6 +244,14 @@ mod tests {
 
     /// A byte block is the same bytes on the wire as a sequence of `u8` (bincode and JSON), so
     /// switching a field to [`bytes`] changes no golden vector; a short block is `Truncated`.
+    #[test]
+    fn encoding_schema_names_type_and_version() {
+        assert_eq!(
+            encoding_schema("PlantTruth"),
+            format!("floe.PlantTruth.v{SCHEMA_VERSION}")
+        );
+    }
+
     #[test]
     fn byte_blocks_are_sequences_on_the_wire() {
         for v in [vec![], vec![7], (0..=255u8).collect::<Vec<_>>()] {

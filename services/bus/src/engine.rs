@@ -232,7 +232,10 @@ impl TickCollector {
         if tick < self.next {
             return Ok(Offer::Stale);
         }
-        let key = format!("{}/{}", sample.sender, sample.topic);
+        let mut key = String::with_capacity(sample.sender.len() + 1 + sample.topic.len());
+        key.push_str(&sample.sender);
+        key.push('/');
+        key.push_str(&sample.topic);
         let slot = self.pending.entry(tick).or_default();
         match slot.get(&key) {
             Some(s) if s.payload == sample.payload && s.flags == sample.flags => {
@@ -260,10 +263,26 @@ impl TickCollector {
             .collect()
     }
 
+    /// True when tick `next` holds every sample `missing` looks for (without building the
+    /// list: this runs every tick).
+    fn next_is_complete(&self, roster: &Roster) -> bool {
+        let have = self.pending.get(&self.next);
+        let mut key = String::with_capacity(64);
+        roster.scheduled(self.next).all(|p| {
+            p.outputs.iter().all(|t| {
+                key.clear();
+                key.push_str(&p.name);
+                key.push('/');
+                key.push_str(t);
+                have.is_some_and(|h| h.contains_key(key.as_str()))
+            })
+        })
+    }
+
     /// Completes every tick that has all its samples; returns how many completed.
     pub fn complete(&mut self, roster: &Roster, sink: &mut dyn TickSink) -> usize {
         let mut n = 0;
-        while !self.finished() && self.missing(roster).is_empty() {
+        while !self.finished() && self.next_is_complete(roster) {
             let tick = self.next;
             let samples = self.pending.remove(&tick).unwrap_or_default();
             self.digest.absorb_tick_iter(

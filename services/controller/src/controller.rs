@@ -450,24 +450,24 @@ impl Controller {
     fn check_inputs(tick: u64, i: &ControllerInputs) -> Result<(), ControllerError> {
         check_finite("estimate.t_s", i.estimate.t_s, tick)?;
         const ETA: [&str; 6] = [
-            "eta[0] (N)",
-            "eta[1] (E)",
-            "eta[2] (D)",
-            "eta[3] (phi)",
-            "eta[4] (theta)",
-            "eta[5] (psi)",
+            "estimate.eta[0] (N)",
+            "estimate.eta[1] (E)",
+            "estimate.eta[2] (D)",
+            "estimate.eta[3] (phi)",
+            "estimate.eta[4] (theta)",
+            "estimate.eta[5] (psi)",
         ];
         const NU: [&str; 6] = [
-            "nu[0] (u)",
-            "nu[1] (v)",
-            "nu[2] (w)",
-            "nu[3] (p)",
-            "nu[4] (q)",
-            "nu[5] (r)",
+            "estimate.nu[0] (u)",
+            "estimate.nu[1] (v)",
+            "estimate.nu[2] (w)",
+            "estimate.nu[3] (p)",
+            "estimate.nu[4] (q)",
+            "estimate.nu[5] (r)",
         ];
         for k in 0..6 {
-            check_finite(&format!("estimate.{}", ETA[k]), i.estimate.eta[k], tick)?;
-            check_finite(&format!("estimate.{}", NU[k]), i.estimate.nu[k], tick)?;
+            check_finite(ETA[k], i.estimate.eta[k], tick)?;
+            check_finite(NU[k], i.estimate.nu[k], tick)?;
         }
         if let Some(u) = &i.uhi {
             check_finite("uhi.radiance", u.radiance, tick)?;
@@ -491,6 +491,10 @@ impl Controller {
             check_finite("command.target_depth_m", d, tick)?;
         }
         for (k, wp) in i.command.return_waypoints_ne_m.iter().enumerate() {
+            if wp[0].is_finite() && wp[1].is_finite() {
+                // Named only when bad: this runs every tick.
+                continue;
+            }
             check_finite(
                 &format!("command.return_waypoints_ne_m[{k}][0]"),
                 wp[0],

@@ -3,6 +3,7 @@
 
 mod bench;
 mod cli;
+mod csvnum;
 mod inject;
 mod launch;
 mod manoeuvre;

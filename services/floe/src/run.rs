@@ -431,10 +431,9 @@ mpc_status,mpc_u_mps,mpc_altitude_m,mpc_pitch_rad,mpc_desired_altitude_m,mpc_fir
 
 /// Appends `,x` (empty for a non-finite value) to a CSV line.
 fn put(line: &mut String, x: f64) {
-    use std::fmt::Write as _;
     line.push(',');
     if x.is_finite() {
-        let _ = write!(line, "{x}");
+        crate::csvnum::push_f64(line, x);
     }
 }
 

@@ -628,10 +628,17 @@ impl SensorSuite {
         }
         check_arr("ice_drift_ned_mps", &inp.ice_drift_ned_mps)?;
         for (k, s) in inp.substeps.iter().enumerate() {
-            check(&format!("substeps[{k}].t_s"), s.t_s)?;
-            check_arr(&format!("substeps[{k}].eta"), &s.eta)?;
-            check_arr(&format!("substeps[{k}].nu"), &s.nu)?;
-            check_arr(&format!("substeps[{k}].nu_dot"), &s.nu_dot)?;
+            // The field's name is formatted only when it is bad (this runs every tick).
+            let all_finite = s.t_s.is_finite()
+                && [&s.eta[..], &s.nu[..], &s.nu_dot[..]]
+                    .iter()
+                    .all(|a| a.iter().all(|v| v.is_finite()));
+            if !all_finite {
+                check(&format!("substeps[{k}].t_s"), s.t_s)?;
+                check_arr(&format!("substeps[{k}].eta"), &s.eta)?;
+                check_arr(&format!("substeps[{k}].nu"), &s.nu)?;
+                check_arr(&format!("substeps[{k}].nu_dot"), &s.nu_dot)?;
+            }
         }
         if let Some(imu) = &self.imu {
             // Tick 0 has no plant interval before it (the plant reports no sub-steps then): the
