@@ -56,7 +56,27 @@ fn decode_err(e: bincode::error::DecodeError) -> CodecError {
 
 /// Encodes any serde value with floe's bincode configuration.
 pub fn encode<T: Serialize>(value: &T) -> Result<Vec<u8>, CodecError> {
-    bincode::serde::encode_to_vec(value, config()).map_err(|e| CodecError::Encode(e.to_string()))
+    // bincode's `encode_to_vec` starts from an empty `Vec` and doubles it from 8 bytes: seven
+    // reallocations for a 1 KiB sample (a plant truth), ≈ 8 % of an in-process mission. Most
+    // samples fit in the first block; a larger one (a journal) grows from there.
+    let mut out = VecOut(Vec::with_capacity(ENCODE_BLOCK_B));
+    bincode::serde::encode_into_writer(value, &mut out, config())
+        .map_err(|e| CodecError::Encode(e.to_string()))?;
+    Ok(out.0)
+}
+
+/// The first allocation of an encoded sample \[B\].
+const ENCODE_BLOCK_B: usize = 1024;
+
+/// bincode output into a `Vec` the caller sized.
+struct VecOut(Vec<u8>);
+
+impl bincode::enc::write::Writer for VecOut {
+    #[inline]
+    fn write(&mut self, bytes: &[u8]) -> Result<(), bincode::error::EncodeError> {
+        self.0.extend_from_slice(bytes);
+        Ok(())
+    }
 }
 
 /// Decodes a complete value; trailing bytes are an error.

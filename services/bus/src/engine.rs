@@ -141,6 +141,12 @@ pub type TickSamples = BTreeMap<String, TickSample>;
 /// Receives every complete tick, in order (the bus log, the recorder, the report writer).
 pub trait TickSink {
     fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples);
+
+    /// The same, handing the samples over: a sink that keeps them (the in-process recorder's
+    /// queue) takes them instead of cloning the map. The collector calls this one.
+    fn on_tick_owned(&mut self, tick: u64, sim_time_ns: u64, samples: TickSamples) {
+        self.on_tick(tick, sim_time_ns, &samples);
+    }
 }
 
 /// A sink that does nothing.
@@ -291,8 +297,9 @@ impl TickCollector {
                     .iter()
                     .map(|(k, s)| (k.as_str(), s.flags, s.payload.as_slice())),
             );
-            sink.on_tick(tick, tick * self.dt_ns, &samples);
-            if samples.values().any(|s| s.flags & FLAG_END_OF_RUN != 0) && tick < self.final_tick {
+            let end_of_run = samples.values().any(|s| s.flags & FLAG_END_OF_RUN != 0);
+            sink.on_tick_owned(tick, tick * self.dt_ns, samples);
+            if end_of_run && tick < self.final_tick {
                 self.final_tick = tick;
                 self.ended_by_flag = true;
             }

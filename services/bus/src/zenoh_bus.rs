@@ -693,20 +693,25 @@ struct Journaling<'a> {
 
 impl TickSink for Journaling<'_> {
     fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &crate::TickSamples) {
-        self.inner.on_tick(tick, sim_time_ns, samples);
+        self.on_tick_owned(tick, sim_time_ns, samples.clone());
+    }
+
+    /// The inner sink reads the tick, then the journal takes its samples (no copy).
+    fn on_tick_owned(&mut self, tick: u64, sim_time_ns: u64, samples: crate::TickSamples) {
+        self.inner.on_tick(tick, sim_time_ns, &samples);
         let Some(ticks) = &mut self.ticks else {
             return;
         };
         let samples: Vec<JournalSample> = samples
-            .values()
+            .into_values()
             .map(|s| {
                 self.bytes += s.payload.len() + s.sender.len() + s.topic.len() + s.encoding.len();
                 JournalSample {
-                    sender: s.sender.clone(),
-                    topic: s.topic.clone(),
-                    encoding: s.encoding.clone(),
+                    sender: s.sender,
+                    topic: s.topic,
+                    encoding: s.encoding,
                     flags: s.flags,
-                    payload: s.payload.clone(),
+                    payload: s.payload,
                 }
             })
             .collect();

@@ -347,8 +347,12 @@ impl RecorderThread {
 
 impl TickSink for RecorderThread {
     fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
+        self.on_tick_owned(tick, sim_time_ns, samples.clone());
+    }
+
+    fn on_tick_owned(&mut self, tick: u64, sim_time_ns: u64, samples: TickSamples) {
         if self.tx.is_some() {
-            self.batch.push((tick, sim_time_ns, samples.clone()));
+            self.batch.push((tick, sim_time_ns, samples));
             if self.batch.len() >= Self::BATCH {
                 self.hand_off();
             }
@@ -368,6 +372,14 @@ impl TickSink for Sinks<'_> {
             r.on_tick(tick, sim_time_ns, samples);
         }
         self.writer.on_tick(tick, sim_time_ns, samples);
+    }
+
+    /// The files first, then the recorder's queue takes the samples (no copy of the tick).
+    fn on_tick_owned(&mut self, tick: u64, sim_time_ns: u64, samples: TickSamples) {
+        self.writer.on_tick(tick, sim_time_ns, &samples);
+        if let Some(r) = self.recorder.as_deref_mut() {
+            r.on_tick_owned(tick, sim_time_ns, samples);
+        }
     }
 }
 
