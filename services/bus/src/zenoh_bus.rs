@@ -656,9 +656,40 @@ pub fn run_clock(
     sink: &mut dyn TickSink,
     watchdog: &mut dyn Watchdog,
 ) -> Result<RunSummary, (BusError, RunSummary)> {
+    let session = match open_session(opts) {
+        Ok(z) => z,
+        Err(e) => {
+            let collector = TickCollector::new(cfg.last_tick, cfg.dt_ns);
+            return Err((e, collector.summary(&Rejections::default())));
+        }
+    };
+    run_clock_on(session, opts, roster, cfg, sink, watchdog)
+}
+
+/// [`run_clock`] on a session the caller has already opened, e.g. before starting the
+/// participants so that the clock's listener is bound before anyone needs it (`floe run`
+/// picks a free port and binds it here, before a concurrent process can take it).
+#[allow(clippy::result_large_err)]
+pub fn run_clock_on(
+    session: zenoh::Session,
+    opts: &BusOptions,
+    roster: &Roster,
+    cfg: &ClockConfig,
+    sink: &mut dyn TickSink,
+    watchdog: &mut dyn Watchdog,
+) -> Result<RunSummary, (BusError, RunSummary)> {
     let mut rej = Rejections::default();
     let mut collector = TickCollector::new(cfg.last_tick, cfg.dt_ns);
-    let result = clock_loop(opts, roster, cfg, sink, watchdog, &mut collector, &mut rej);
+    let result = clock_loop(
+        session,
+        opts,
+        roster,
+        cfg,
+        sink,
+        watchdog,
+        &mut collector,
+        &mut rej,
+    );
     let summary = collector.summary(&rej);
     match result {
         Ok(()) => Ok(summary),
@@ -810,7 +841,9 @@ impl ClockBus<'_> {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn clock_loop(
+    session: zenoh::Session,
     opts: &BusOptions,
     roster: &Roster,
     cfg: &ClockConfig,
@@ -820,7 +853,6 @@ fn clock_loop(
     rej: &mut Rejections,
 ) -> Result<(), BusError> {
     roster.validate()?;
-    let session = open_session(opts)?;
     let s = opts.session.as_str();
     let (tx, rx): (Sender<Event>, Receiver<Event>) = channel();
     let _all = subscribe(&session, &format!("floe/{s}/**"), &tx)?;

@@ -49,6 +49,49 @@ pub fn free_port() -> std::io::Result<u16> {
     Ok(l.local_addr()?.port())
 }
 
+/// How many free ports [`open_clock_session`] tries before it gives up.
+pub const BIND_ATTEMPTS: usize = 8;
+
+/// Opens the clock's Zenoh session, before any participant is started, so that the endpoint
+/// the participants are told to connect to is already bound.
+///
+/// With neither a listen endpoint nor a Zenoh config given, the clock listens on a free
+/// loopback port. A free port can only be found by binding and releasing it, so another
+/// process (a concurrent run, a test) may take it before the session binds it; the session
+/// then fails to open and a fresh port is tried, up to [`BIND_ATTEMPTS`] times. On return
+/// `bus.listen` names the endpoint the session listens on.
+pub fn open_clock_session(
+    bus: &mut crate::cli::BusArgs,
+    session: &str,
+) -> anyhow::Result<zenoh::Session> {
+    open_clock_session_with(bus, session, free_port)
+}
+
+/// [`open_clock_session`] with the port picker given (the tests hand it a taken port).
+fn open_clock_session_with(
+    bus: &mut crate::cli::BusArgs,
+    session: &str,
+    mut pick: impl FnMut() -> std::io::Result<u16>,
+) -> anyhow::Result<zenoh::Session> {
+    if bus.zenoh_config.is_some() || !bus.listen.is_empty() {
+        return Ok(floe_bus::open_session(&bus.options(session))?);
+    }
+    let mut last = String::new();
+    for _ in 0..BIND_ATTEMPTS {
+        let endpoint = format!("tcp/127.0.0.1:{}", pick()?);
+        bus.listen = vec![endpoint.clone()];
+        match floe_bus::open_session(&bus.options(session)) {
+            Ok(z) => return Ok(z),
+            Err(e) => last = format!("{endpoint}: {e}"),
+        }
+    }
+    bus.listen.clear();
+    anyhow::bail!(
+        "the clock could not listen on a free loopback port in {BIND_ATTEMPTS} attempts \
+         (each port was taken before it could be bound); the last: {last}"
+    )
+}
+
 /// Starts `floe <args…>` as a child process (stdout to null, stderr inherited so participant
 /// errors reach the user), in a process group of its own: a SIGSTOP fault then freezes only
 /// that child, and the kernel's SIGHUP + SIGCONT to a stopped member of an orphaned process
@@ -208,5 +251,70 @@ impl Watchdog for Children {
             }
         }
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cli::BusArgs;
+
+    fn bus() -> BusArgs {
+        BusArgs {
+            session: None,
+            zenoh_config: None,
+            connect: vec![],
+            listen: vec![],
+            join_timeout: 1.0,
+            tick_timeout: 1.0,
+        }
+    }
+
+    /// The race CI met: the picked port is taken before the clock binds it. The clock moves
+    /// on to a fresh port and says which one it listens on.
+    #[test]
+    fn a_port_taken_between_pick_and_bind_is_replaced_by_a_fresh_one() {
+        let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let taken_port = taken.local_addr().unwrap().port();
+        let mut picks = 0;
+        let mut b = bus();
+        let z = open_clock_session_with(&mut b, "launchtest", || {
+            picks += 1;
+            if picks == 1 {
+                Ok(taken_port)
+            } else {
+                free_port()
+            }
+        })
+        .expect("a fresh port is tried");
+        assert_eq!(picks, 2, "one retry after the taken port");
+        assert_eq!(b.listen.len(), 1);
+        assert_ne!(b.listen[0], format!("tcp/127.0.0.1:{taken_port}"));
+        drop(z);
+    }
+
+    #[test]
+    fn a_clock_that_never_finds_a_port_names_the_attempts_and_the_endpoint() {
+        let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let taken_port = taken.local_addr().unwrap().port();
+        let mut b = bus();
+        let e = open_clock_session_with(&mut b, "launchtest", || Ok(taken_port))
+            .expect_err("every attempt fails")
+            .to_string();
+        assert!(e.contains(&format!("{BIND_ATTEMPTS} attempts")), "{e}");
+        assert!(e.contains(&format!("tcp/127.0.0.1:{taken_port}")), "{e}");
+        assert!(b.listen.is_empty());
+    }
+
+    /// An endpoint the user names is bound as given, without retries.
+    #[test]
+    fn a_given_listen_endpoint_is_used_as_is() {
+        let port = free_port().unwrap();
+        let mut b = bus();
+        b.listen = vec![format!("tcp/127.0.0.1:{port}")];
+        let z = open_clock_session_with(&mut b, "launchtest", || panic!("no pick"))
+            .expect("binds the given endpoint");
+        assert_eq!(b.listen, vec![format!("tcp/127.0.0.1:{port}")]);
+        drop(z);
     }
 }

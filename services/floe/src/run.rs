@@ -14,7 +14,7 @@ use floe_bus::{ClockConfig, Participant, TickSamples, TickSink};
 use floe_schemas::{decode, ControlOutput, MissionStatus, PlantTruth, SensorFrame, StateEstimate};
 
 use crate::cli::{new_session_id, BusArgs};
-use crate::launch::{free_port, spawn_command, spawn_floe, Children, Fault};
+use crate::launch::{open_clock_session, spawn_command, spawn_floe, Children, Fault};
 use crate::scenario::Scenario;
 use crate::services::{self, ViewerArgs, SERVICES};
 
@@ -768,9 +768,8 @@ fn run_inner(a: RunArgs) -> Result<i32> {
         floe_bus::run_in_process(&roster, &mut parts, s.last_tick(), s.dt_ns(), &mut sinks)
     } else {
         let mut bus = a.bus.clone();
-        if bus.zenoh_config.is_none() && bus.listen.is_empty() {
-            bus.listen = vec![format!("tcp/127.0.0.1:{}", free_port()?)];
-        }
+        // Bound before any service starts: the endpoint they are told is the one listening.
+        let clock_session = open_clock_session(&mut bus, &session)?;
         let mut procs = Vec::new();
         for name in SERVICES {
             let o = s.participants.get(name).cloned().unwrap_or_default();
@@ -866,7 +865,8 @@ fn run_inner(a: RunArgs) -> Result<i32> {
             dt_ns: s.dt_ns(),
             window: 8,
         };
-        let r = floe_bus::run_clock(
+        let r = floe_bus::run_clock_on(
+            clock_session,
             &bus.options(&session),
             &roster,
             &cfg,

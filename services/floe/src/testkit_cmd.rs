@@ -8,7 +8,7 @@ use floe_bus::testkit::{chain_name, chain_roster, ChainParticipant, CHAIN_LEN};
 use floe_bus::{ClockConfig, NullSink, Participant};
 
 use crate::cli::{new_session_id, BusArgs, ChainArgs};
-use crate::launch::{free_port, spawn_floe, Children, Fault};
+use crate::launch::{open_clock_session, spawn_floe, Children, Fault};
 
 /// Base step of the chain: 40 ms, as the thesis runs.
 const DT_NS: u64 = 40_000_000;
@@ -46,10 +46,7 @@ fn run_chain_result(a: &ChainArgs) -> anyhow::Result<ChainResult> {
         "zenoh" => {
             let session = a.bus.session.clone().unwrap_or_else(new_session_id);
             let mut bus = a.bus.clone();
-            let port = free_port()?;
-            if bus.zenoh_config.is_none() && bus.listen.is_empty() {
-                bus.listen = vec![format!("tcp/127.0.0.1:{port}")];
-            }
+            let clock_session = open_clock_session(&mut bus, &session)?;
             let mut child_bus = bus.clone();
             child_bus.listen.clear();
             if child_bus.zenoh_config.is_none() {
@@ -104,7 +101,8 @@ fn run_chain_result(a: &ChainArgs) -> anyhow::Result<ChainResult> {
                 dt_ns: DT_NS,
                 window: 8,
             };
-            let r = floe_bus::run_clock(
+            let r = floe_bus::run_clock_on(
+                clock_session,
                 &bus.options(&session),
                 &roster,
                 &cfg,
