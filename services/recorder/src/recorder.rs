@@ -150,7 +150,11 @@ pub struct Recorder {
     rec: RecordingStream,
     cfg: RecorderConfig,
     dt_ns: u64,
-    columns: BTreeMap<&'static str, Column>,
+    /// The series columns, in the order their paths first came (the [`tick_values`] order).
+    columns: Vec<(&'static str, Column)>,
+    /// Where the next series path is looked for first in `columns` (the order repeats every
+    /// tick, so the lookup is one comparison per value, not a map search).
+    cursor: usize,
     poses: BTreeMap<&'static str, PoseColumn>,
     buffered_ticks: usize,
     last_flush: Instant,
@@ -189,7 +193,8 @@ impl Recorder {
         let r = Recorder {
             rec,
             dt_ns,
-            columns: BTreeMap::new(),
+            columns: Vec::with_capacity(STYLES.len()),
+            cursor: 0,
             poses: BTreeMap::new(),
             buffered_ticks: 0,
             last_flush: Instant::now(),
@@ -399,7 +404,7 @@ impl Recorder {
             mission: &m,
         };
         for (path, v) in tick_values(&data, &self.cfg) {
-            let col = self.columns.entry(path).or_default();
+            let col = self.column(path);
             col.ticks.push(ticks);
             col.times_ns.push(ns);
             col.values.push(v);
@@ -515,6 +520,21 @@ impl Recorder {
         Ok(())
     }
 
+    /// The column of series `path`: looked for from the cursor on (wrapping round), added at
+    /// the end when new.
+    fn column(&mut self, path: &'static str) -> &mut Column {
+        let n = self.columns.len();
+        let found = (0..n)
+            .map(|i| (self.cursor + i) % n)
+            .find(|&i| self.columns[i].0 == path);
+        let i = found.unwrap_or_else(|| {
+            self.columns.push((path, Column::default()));
+            n
+        });
+        self.cursor = (i + 1) % self.columns.len();
+        &mut self.columns[i].1
+    }
+
     /// Sends every buffered column (one chunk per entity).
     pub fn flush_columns(&mut self) -> Result<(), RecorderError> {
         self.last_flush = Instant::now();
@@ -525,12 +545,13 @@ impl Recorder {
                 TimeColumn::new(Some(true), Timeline::new_duration(SIM_TIME), ns.into()),
             ]
         };
-        for (path, col) in std::mem::take(&mut self.columns) {
+        for (path, col) in &mut self.columns {
             if col.values.is_empty() {
                 continue;
             }
+            let col = std::mem::take(col);
             self.rec.send_columns(
-                path,
+                *path,
                 time_columns(col.ticks, col.times_ns),
                 rerun::Scalars::new(col.values).columns_of_unit_batches()?,
             )?;
