@@ -27,7 +27,7 @@ pub use inprocess::run_in_process;
 pub use participant::{Inputs, Output, Participant};
 pub use roster::{input_tick, InputSpec, ParticipantSpec, Roster};
 pub use zenoh_bus::{
-    open_session, run_clock, run_clock_on, run_participant, BusOptions, ClockConfig, NoWatchdog,
-    ParticipantExit, Watchdog, CLOCK,
+    empty_summary, open_session, run_clock, run_clock_on, run_participant, BusOptions, ClockConfig,
+    NoWatchdog, ParticipantExit, Watchdog, CLOCK,
 };
 pub mod testkit;

@@ -656,14 +656,15 @@ pub fn run_clock(
     sink: &mut dyn TickSink,
     watchdog: &mut dyn Watchdog,
 ) -> Result<RunSummary, (BusError, RunSummary)> {
-    let session = match open_session(opts) {
-        Ok(z) => z,
-        Err(e) => {
-            let collector = TickCollector::new(cfg.last_tick, cfg.dt_ns);
-            return Err((e, collector.summary(&Rejections::default())));
-        }
-    };
-    run_clock_on(session, opts, roster, cfg, sink, watchdog)
+    match open_session(opts) {
+        Ok(session) => run_clock_on(session, opts, roster, cfg, sink, watchdog),
+        Err(e) => Err((e, empty_summary(cfg))),
+    }
+}
+
+/// The summary of a run that failed before tick 0 (e.g. its session did not open).
+pub fn empty_summary(cfg: &ClockConfig) -> RunSummary {
+    TickCollector::new(cfg.last_tick, cfg.dt_ns).summary(&Rejections::default())
 }
 
 /// [`run_clock`] on a session the caller has already opened, e.g. before starting the

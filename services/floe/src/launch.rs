@@ -63,7 +63,7 @@ pub const BIND_ATTEMPTS: usize = 8;
 pub fn open_clock_session(
     bus: &mut crate::cli::BusArgs,
     session: &str,
-) -> anyhow::Result<zenoh::Session> {
+) -> Result<zenoh::Session, BusError> {
     open_clock_session_with(bus, session, free_port)
 }
 
@@ -72,13 +72,15 @@ fn open_clock_session_with(
     bus: &mut crate::cli::BusArgs,
     session: &str,
     mut pick: impl FnMut() -> std::io::Result<u16>,
-) -> anyhow::Result<zenoh::Session> {
+) -> Result<zenoh::Session, BusError> {
     if bus.zenoh_config.is_some() || !bus.listen.is_empty() {
-        return Ok(floe_bus::open_session(&bus.options(session))?);
+        return floe_bus::open_session(&bus.options(session));
     }
     let mut last = String::new();
     for _ in 0..BIND_ATTEMPTS {
-        let endpoint = format!("tcp/127.0.0.1:{}", pick()?);
+        let port =
+            pick().map_err(|e| BusError::Zenoh(format!("finding a free loopback port: {e}")))?;
+        let endpoint = format!("tcp/127.0.0.1:{port}");
         bus.listen = vec![endpoint.clone()];
         match floe_bus::open_session(&bus.options(session)) {
             Ok(z) => return Ok(z),
@@ -86,10 +88,10 @@ fn open_clock_session_with(
         }
     }
     bus.listen.clear();
-    anyhow::bail!(
+    Err(BusError::Zenoh(format!(
         "the clock could not listen on a free loopback port in {BIND_ATTEMPTS} attempts \
          (each port was taken before it could be bound); the last: {last}"
-    )
+    )))
 }
 
 /// Starts `floe <args…>` as a child process (stdout to null, stderr inherited so participant

@@ -768,121 +768,128 @@ fn run_inner(a: RunArgs) -> Result<i32> {
         floe_bus::run_in_process(&roster, &mut parts, s.last_tick(), s.dt_ns(), &mut sinks)
     } else {
         let mut bus = a.bus.clone();
-        // Bound before any service starts: the endpoint they are told is the one listening.
-        let clock_session = open_clock_session(&mut bus, &session)?;
-        let mut procs = Vec::new();
-        for name in SERVICES {
-            let o = s.participants.get(name).cloned().unwrap_or_default();
-            if o.external || a.external_all {
-                continue;
-            }
-            let mut args = vec!["--session".to_string(), session.clone()];
-            args.extend(["--join-timeout".into(), bus.join_timeout.to_string()]);
-            args.extend(["--tick-timeout".into(), bus.tick_timeout.to_string()]);
-            if !recorder_on {
-                args.push("--no-recorder".into());
-            }
-            if let Some(z) = &bus.zenoh_config {
-                args.extend(["--zenoh-config".into(), z.display().to_string()]);
-            } else {
-                for c in &bus.listen {
-                    args.extend(["--connect".into(), c.clone()]);
-                }
-            }
-            let proc = match &o.command {
-                Some(cmd) => {
-                    let mut extra = vec!["--name".to_string(), name.to_string()];
-                    extra.extend(["--scenario".into(), a.scenario.display().to_string()]);
-                    if let Some(seed) = a.seed {
-                        extra.extend(["--seed".into(), seed.to_string()]);
-                    }
-                    extra.extend(args);
-                    spawn_command(name, cmd, &extra)
-                }
-                None => {
-                    let mut full = vec!["service".to_string(), name.to_string()];
-                    full.extend(["--scenario".into(), a.scenario.display().to_string()]);
-                    if let Some(seed) = a.seed {
-                        full.extend(["--seed".into(), seed.to_string()]);
-                    }
-                    full.extend(args);
-                    spawn_floe(name, &full)
-                }
-            }
-            .with_context(|| format!("starting {name}"))?;
-            procs.push(proc);
-        }
-        if recorder_on && !a.external_all {
-            let mut full = vec![
-                "service".to_string(),
-                services::RECORDER.to_string(),
-                "--scenario".into(),
-                a.scenario.display().to_string(),
-                "--session".into(),
-                session.clone(),
-                "--join-timeout".into(),
-                bus.join_timeout.to_string(),
-                "--tick-timeout".into(),
-                bus.tick_timeout.to_string(),
-                "--out".into(),
-                dir.display().to_string(),
-            ];
-            if let Some(seed) = a.seed {
-                full.extend(["--seed".into(), seed.to_string()]);
-            }
-            if let Some(z) = &bus.zenoh_config {
-                full.extend(["--zenoh-config".into(), z.display().to_string()]);
-            } else {
-                for c in &bus.listen {
-                    full.extend(["--connect".into(), c.clone()]);
-                }
-            }
-            if let Some(v) = &a.viewer.viewer {
-                full.extend(["--viewer".into(), v.clone()]);
-            }
-            if a.viewer.spawn_viewer {
-                full.push("--spawn-viewer".into());
-            }
-            procs.push(spawn_floe(services::RECORDER, &full).context("starting the recorder")?);
-        }
-        let faults: Vec<Fault> = a
-            .kill
-            .iter()
-            .cloned()
-            .chain(a.stop.iter().cloned().map(|f| Fault { kill: false, ..f }))
-            .collect();
-        let mut children = Children::new(procs, faults);
-        if !a.inject.is_empty() {
-            let mut o = bus.options(&session);
-            o.listen.clear();
-            if o.zenoh_config.is_none() {
-                o.connect = bus.listen.clone();
-            }
-            children.injector = Some(crate::inject::Injector::new(&o, a.inject.clone())?);
-        }
         let cfg = ClockConfig {
             last_tick: s.last_tick(),
             dt_ns: s.dt_ns(),
             window: 8,
         };
-        let r = floe_bus::run_clock_on(
-            clock_session,
-            &bus.options(&session),
-            &roster,
-            &cfg,
-            &mut writer,
-            &mut children,
-        );
-        children.report_fault();
-        // The recorder finishes its file after the clock's last grant: it gets longer than
-        // the services to exit.
-        children.reap_one(services::RECORDER, std::time::Duration::from_secs(30));
-        children.reap(std::time::Duration::from_secs(if r.is_ok() {
-            5
-        } else {
-            1
-        }));
-        r
+        // Bound before any service starts: the endpoint they are told is the one listening.
+        // A session that does not open fails the run before tick 0, with its report.
+        match open_clock_session(&mut bus, &session) {
+            Err(e) => Err((e, floe_bus::empty_summary(&cfg))),
+            Ok(clock_session) => {
+                let mut procs = Vec::new();
+                for name in SERVICES {
+                    let o = s.participants.get(name).cloned().unwrap_or_default();
+                    if o.external || a.external_all {
+                        continue;
+                    }
+                    let mut args = vec!["--session".to_string(), session.clone()];
+                    args.extend(["--join-timeout".into(), bus.join_timeout.to_string()]);
+                    args.extend(["--tick-timeout".into(), bus.tick_timeout.to_string()]);
+                    if !recorder_on {
+                        args.push("--no-recorder".into());
+                    }
+                    if let Some(z) = &bus.zenoh_config {
+                        args.extend(["--zenoh-config".into(), z.display().to_string()]);
+                    } else {
+                        for c in &bus.listen {
+                            args.extend(["--connect".into(), c.clone()]);
+                        }
+                    }
+                    let proc = match &o.command {
+                        Some(cmd) => {
+                            let mut extra = vec!["--name".to_string(), name.to_string()];
+                            extra.extend(["--scenario".into(), a.scenario.display().to_string()]);
+                            if let Some(seed) = a.seed {
+                                extra.extend(["--seed".into(), seed.to_string()]);
+                            }
+                            extra.extend(args);
+                            spawn_command(name, cmd, &extra)
+                        }
+                        None => {
+                            let mut full = vec!["service".to_string(), name.to_string()];
+                            full.extend(["--scenario".into(), a.scenario.display().to_string()]);
+                            if let Some(seed) = a.seed {
+                                full.extend(["--seed".into(), seed.to_string()]);
+                            }
+                            full.extend(args);
+                            spawn_floe(name, &full)
+                        }
+                    }
+                    .with_context(|| format!("starting {name}"))?;
+                    procs.push(proc);
+                }
+                if recorder_on && !a.external_all {
+                    let mut full = vec![
+                        "service".to_string(),
+                        services::RECORDER.to_string(),
+                        "--scenario".into(),
+                        a.scenario.display().to_string(),
+                        "--session".into(),
+                        session.clone(),
+                        "--join-timeout".into(),
+                        bus.join_timeout.to_string(),
+                        "--tick-timeout".into(),
+                        bus.tick_timeout.to_string(),
+                        "--out".into(),
+                        dir.display().to_string(),
+                    ];
+                    if let Some(seed) = a.seed {
+                        full.extend(["--seed".into(), seed.to_string()]);
+                    }
+                    if let Some(z) = &bus.zenoh_config {
+                        full.extend(["--zenoh-config".into(), z.display().to_string()]);
+                    } else {
+                        for c in &bus.listen {
+                            full.extend(["--connect".into(), c.clone()]);
+                        }
+                    }
+                    if let Some(v) = &a.viewer.viewer {
+                        full.extend(["--viewer".into(), v.clone()]);
+                    }
+                    if a.viewer.spawn_viewer {
+                        full.push("--spawn-viewer".into());
+                    }
+                    procs.push(
+                        spawn_floe(services::RECORDER, &full).context("starting the recorder")?,
+                    );
+                }
+                let faults: Vec<Fault> = a
+                    .kill
+                    .iter()
+                    .cloned()
+                    .chain(a.stop.iter().cloned().map(|f| Fault { kill: false, ..f }))
+                    .collect();
+                let mut children = Children::new(procs, faults);
+                if !a.inject.is_empty() {
+                    let mut o = bus.options(&session);
+                    o.listen.clear();
+                    if o.zenoh_config.is_none() {
+                        o.connect = bus.listen.clone();
+                    }
+                    children.injector = Some(crate::inject::Injector::new(&o, a.inject.clone())?);
+                }
+                let r = floe_bus::run_clock_on(
+                    clock_session,
+                    &bus.options(&session),
+                    &roster,
+                    &cfg,
+                    &mut writer,
+                    &mut children,
+                );
+                children.report_fault();
+                // The recorder finishes its file after the clock's last grant: it gets longer than
+                // the services to exit.
+                children.reap_one(services::RECORDER, std::time::Duration::from_secs(30));
+                children.reap(std::time::Duration::from_secs(if r.is_ok() {
+                    5
+                } else {
+                    1
+                }));
+                r
+            }
+        }
     };
     writer.flush();
     let (summary, error) = match result {

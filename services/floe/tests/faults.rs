@@ -603,3 +603,26 @@ fn two_concurrent_runs_on_one_network_keep_their_own_digests() {
     assert_eq!(pb["digest"].as_str().unwrap(), digests[1]);
     let _ = std::fs::remove_dir_all(&base);
 }
+
+/// A clock that cannot listen fails the run before any service starts, with the same report a
+/// later failure leaves: `report.json` says `failed` and names the endpoint, exit code 1.
+#[test]
+fn a_clock_that_cannot_listen_fails_the_run_with_a_report_naming_the_endpoint() {
+    let base = scratch("unbindable");
+    let scenario = short_scenario(&base);
+    // 192.0.2.0/24 is TEST-NET-1: no interface of this machine holds it.
+    let r = floe_run(
+        &scenario,
+        &base,
+        &["--no-recorder", "--listen", "tcp/192.0.2.1:7447"],
+    );
+    assert_eq!(r.code, 1, "a failed run: {}", r.stderr);
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(r.dir.join("report.json")).unwrap()).unwrap();
+    let outcome = report["outcome"].as_str().unwrap_or_default();
+    assert!(
+        outcome.starts_with("failed") && outcome.contains("tcp/192.0.2.1:7447"),
+        "{outcome}"
+    );
+    assert!(r.stderr.contains("192.0.2.1:7447"), "{}", r.stderr);
+}
