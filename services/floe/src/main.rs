@@ -16,6 +16,10 @@ mod services;
 mod sweep;
 mod testkit_cmd;
 
+/// mimalloc instead of glibc's malloc (see docs/performance.md).
+#[global_allocator]
+static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 fn main() {
     let code = cli::main();
     std::process::exit(code);
