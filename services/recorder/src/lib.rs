@@ -30,7 +30,7 @@ pub use blueprint::default_blueprint;
 pub use config::{RecorderConfig, MAX_MESH_SIDE};
 pub use observer::{run_observer, ObserverExit};
 pub use output::{open, viewer_url, Opened, Outputs};
-pub use recorder::{Recorder, RecorderStats, SIM_TIME, TICK};
+pub use recorder::{Recorder, RecorderStats, KEYS, SIM_TIME, TICK};
 
 /// The name of the recorder on the bus (the roster's observer).
 pub const RECORDER: &str = "recorder";

@@ -16,13 +16,14 @@
 //! - `world/trajectory/{true,estimate}/<segment>` — the paths so far, as line strips of at
 //!   most [`SEGMENT_POINTS`] points, re-logged every [`TRAIL_EVERY`] ticks while they grow.
 //! - `world/collisions` — every hull–ice contact so far.
-//! - `world/los` — the LOS look-ahead beam (vehicle → look-ahead point), `world/mpc/prediction`
+//! - `world/los` — the LOS look-ahead beam (vehicle → look-ahead point, every
+//!   [`TRAIL_STRIDE`] ticks, buffered like the series), `world/mpc/prediction`
 //!   — the MPC's predicted altitudes placed under the ice along track.
 //! - `plots/**` — the time series of [`crate::series`]; `events` — the text log.
 //!
-//! Per-tick series and poses are buffered in columns and sent with `send_columns` (one chunk
-//! per entity per flush) rather than one `log` call per value, which keeps the recorder's cost
-//! per tick small next to the co-simulation's.
+//! Per-tick series, poses and LOS beams are buffered in columns and sent with `send_columns`
+//! (one chunk per entity per flush) rather than one `log` call per value, which keeps the
+//! recorder's cost per tick small next to the co-simulation's.
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
@@ -48,8 +49,9 @@ pub const SIM_TIME: &str = "sim_time";
 pub const TRAIL_EVERY: u64 = 25;
 /// Ticks between trajectory points (0.2 s at Δt = 0.04 s, ≈ 0.3 m at survey speed).
 pub const TRAIL_STRIDE: u64 = 5;
-/// Points per trajectory segment before a new segment entity starts.
-pub const SEGMENT_POINTS: usize = 250;
+/// Points per trajectory segment before a new segment entity starts (10 s of track: a
+/// growing segment is re-logged whole, so short segments keep the re-logged data small).
+pub const SEGMENT_POINTS: usize = 50;
 /// Ticks of buffered columns before they are sent.
 const FLUSH_TICKS: usize = 2500;
 /// Longest time buffered columns wait before they are sent (keeps a live viewer current).
@@ -72,6 +74,18 @@ struct Column {
     values: Vec<f64>,
 }
 
+impl Column {
+    /// An empty column with room for `n` values (the size of the last flush: the buffers do
+    /// not grow from nothing again every flush).
+    fn with_capacity(n: usize) -> Column {
+        Column {
+            ticks: Vec::with_capacity(n),
+            times_ns: Vec::with_capacity(n),
+            values: Vec::with_capacity(n),
+        }
+    }
+}
+
 /// Buffered poses (translation + attitude) of one entity.
 #[derive(Default)]
 struct PoseColumn {
@@ -79,6 +93,14 @@ struct PoseColumn {
     times_ns: Vec<i64>,
     translations: Vec<[f32; 3]>,
     quaternions: Vec<RotationQuat>,
+}
+
+/// Buffered LOS beams (one two-point strip per row).
+#[derive(Default)]
+struct BeamColumn {
+    ticks: Vec<i64>,
+    times_ns: Vec<i64>,
+    strips: Vec<[[f32; 3]; 2]>,
 }
 
 /// A growing line strip split in segments.
@@ -156,6 +178,7 @@ pub struct Recorder {
     /// tick, so the lookup is one comparison per value, not a map search).
     cursor: usize,
     poses: BTreeMap<&'static str, PoseColumn>,
+    los: BeamColumn,
     buffered_ticks: usize,
     last_flush: Instant,
     trail_true: Trail,
@@ -196,6 +219,7 @@ impl Recorder {
             columns: Vec::with_capacity(STYLES.len()),
             cursor: 0,
             poses: BTreeMap::new(),
+            los: BeamColumn::default(),
             buffered_ticks: 0,
             last_flush: Instant::now(),
             trail_true: Trail::new("world/trajectory/true", [214, 39, 40]),
@@ -282,6 +306,12 @@ impl Recorder {
                     .with_widths([1.5f32]),
             )?;
         }
+        rec.log_static(
+            "world/los",
+            &rerun::LineStrips3D::update_fields()
+                .with_colors([color([44, 160, 44])])
+                .with_radii([0.12f32]),
+        )?;
         rec.log_static(
             "world/collisions",
             &rerun::Points3D::update_fields()
@@ -375,12 +405,39 @@ impl Recorder {
         sim_time_ns: u64,
         samples: &TickSamples,
     ) -> Result<(), RecorderError> {
-        let get = |k: &'static str| {
-            samples
-                .get(k)
-                .map(|s| s.payload.as_slice())
-                .ok_or(RecorderError::MissingSample { tick, key: k })
-        };
+        self.record_payloads(tick, sim_time_ns, |k| {
+            samples.get(k).map(|s| s.payload.as_slice())
+        })
+    }
+
+    /// Records one complete tick given the payload of each of [`KEYS`] (`None`: missing), as
+    /// [`Recorder::on_tick`] does: an error is noted in `events` and counted, and the run goes on.
+    pub fn on_payloads<'a>(
+        &mut self,
+        tick: u64,
+        sim_time_ns: u64,
+        payload: impl Fn(&'static str) -> Option<&'a [u8]>,
+    ) {
+        if let Err(e) = self.record_payloads(tick, sim_time_ns, payload) {
+            self.bad_tick(e);
+        }
+    }
+
+    fn bad_tick(&mut self, e: RecorderError) {
+        self.stats.bad_ticks += 1;
+        let msg = e.to_string();
+        self.note(Severity::Error, &msg);
+        self.error.get_or_insert(msg);
+    }
+
+    /// [`Recorder::record`] with the payload of each of [`KEYS`] looked up by `payload`.
+    pub fn record_payloads<'a>(
+        &mut self,
+        tick: u64,
+        sim_time_ns: u64,
+        payload: impl Fn(&'static str) -> Option<&'a [u8]>,
+    ) -> Result<(), RecorderError> {
+        let get = |k: &'static str| payload(k).ok_or(RecorderError::MissingSample { tick, key: k });
         let bad = |key: &'static str| {
             move |e| RecorderError::BadSample {
                 tick,
@@ -437,15 +494,12 @@ impl Recorder {
         if tick.is_multiple_of(TRAIL_STRIDE) {
             let la = c.lookahead_point_ne_m;
             if la.iter().all(|x| x.is_finite()) {
-                self.rec.log(
-                    "world/los",
-                    &rerun::LineStrips3D::new([[
-                        view([e.eta[0], e.eta[1], e.eta[2]]),
-                        view([la[0], la[1], e.eta[2]]),
-                    ]])
-                    .with_colors([color([44, 160, 44])])
-                    .with_radii([0.12f32]),
-                )?;
+                self.los.ticks.push(ticks);
+                self.los.times_ns.push(ns);
+                self.los.strips.push([
+                    view([e.eta[0], e.eta[1], e.eta[2]]),
+                    view([la[0], la[1], e.eta[2]]),
+                ]);
             }
         }
 
@@ -524,9 +578,12 @@ impl Recorder {
     /// the end when new.
     fn column(&mut self, path: &'static str) -> &mut Column {
         let n = self.columns.len();
+        // The paths are the `tick_values` literals: the same pointer every tick, so the
+        // pointer comparison hits and the bytes are compared only when it misses.
+        let same = |a: &str| std::ptr::eq(a, path) || a == path;
         let found = (0..n)
             .map(|i| (self.cursor + i) % n)
-            .find(|&i| self.columns[i].0 == path);
+            .find(|&i| same(self.columns[i].0));
         let i = found.unwrap_or_else(|| {
             self.columns.push((path, Column::default()));
             n
@@ -549,11 +606,22 @@ impl Recorder {
             if col.values.is_empty() {
                 continue;
             }
-            let col = std::mem::take(col);
+            let n = col.values.len();
+            let col = std::mem::replace(col, Column::with_capacity(n));
             self.rec.send_columns(
                 *path,
                 time_columns(col.ticks, col.times_ns),
                 rerun::Scalars::new(col.values).columns_of_unit_batches()?,
+            )?;
+        }
+        let los = std::mem::take(&mut self.los);
+        if !los.ticks.is_empty() {
+            self.rec.send_columns(
+                "world/los",
+                time_columns(los.ticks, los.times_ns),
+                rerun::LineStrips3D::update_fields()
+                    .with_strips(los.strips)
+                    .columns_of_unit_batches()?,
             )?;
         }
         for (path, p) in std::mem::take(&mut self.poses) {
@@ -610,10 +678,7 @@ impl Recorder {
 impl TickSink for Recorder {
     fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
         if let Err(e) = self.record(tick, sim_time_ns, samples) {
-            self.stats.bad_ticks += 1;
-            let msg = e.to_string();
-            self.note(Severity::Error, &msg);
-            self.error.get_or_insert(msg);
+            self.bad_tick(e);
         }
     }
 }
