@@ -267,13 +267,57 @@ fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -
     }
 }
 
-/// Ticks handed to the in-process recorder thread at once.
-type TickBatch = Vec<(u64, u64, TickSamples)>;
+/// Ticks handed to the in-process recorder thread at once: the payloads of the recorder's keys
+/// ([`floe_recorder::KEYS`]) copied into one buffer.
+///
+/// The samples themselves stay on the clock's thread and are freed there, where they were
+/// allocated: handing them over (five samples of five allocations each per tick, the payloads
+/// in 1 KiB blocks) made every allocation of the co-simulation a fresh, cold block and cost
+/// more than copying the ≈ 1.6 kB of payload a tick.
+#[derive(Default)]
+struct TickBatch {
+    bytes: Vec<u8>,
+    /// (tick, sim time [ns], where each key's payload is in `bytes`).
+    ticks: Vec<(u64, u64, PayloadSpans)>,
+}
 
-/// The in-process recorder on its own thread: the clock's thread hands it the ticks (a copy
-/// of the samples, a few kB each) in batches of [`RecorderThread::BATCH`] through a bounded
-/// queue, so recording overlaps the co-simulation on a second core instead of adding to every
-/// tick, and the recorder thread wakes once per batch, not once per tick.
+/// Where each of [`floe_recorder::KEYS`]' payloads is in a [`TickBatch`]: (start, end), or
+/// `None` when the tick has no sample of that key.
+type PayloadSpans = [Option<(usize, usize)>; floe_recorder::KEYS.len()];
+
+impl TickBatch {
+    fn with_capacity(ticks: usize) -> TickBatch {
+        TickBatch {
+            bytes: Vec::with_capacity(ticks * 2048),
+            ticks: Vec::with_capacity(ticks),
+        }
+    }
+
+    fn push(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
+        let spans = floe_recorder::KEYS.map(|k| {
+            samples.get(k).map(|s| {
+                let start = self.bytes.len();
+                self.bytes.extend_from_slice(&s.payload);
+                (start, self.bytes.len())
+            })
+        });
+        self.ticks.push((tick, sim_time_ns, spans));
+    }
+
+    fn record(&self, rec: &mut floe_recorder::Recorder) {
+        for (tick, ns, spans) in &self.ticks {
+            rec.on_payloads(*tick, *ns, |k| {
+                let i = floe_recorder::KEYS.iter().position(|x| *x == k)?;
+                spans[i].map(|(a, b)| &self.bytes[a..b])
+            });
+        }
+    }
+}
+
+/// The in-process recorder on its own thread: the clock's thread hands it the ticks (their
+/// payloads, a [`TickBatch`]) in batches of [`RecorderThread::BATCH`] through a bounded queue,
+/// so recording overlaps the co-simulation on a second core instead of adding to every tick,
+/// and the recorder thread wakes once per batch, not once per tick.
 struct RecorderThread {
     tx: Option<std::sync::mpsc::SyncSender<TickBatch>>,
     batch: TickBatch,
@@ -281,10 +325,10 @@ struct RecorderThread {
 }
 
 impl RecorderThread {
-    /// Ticks per hand-off.
-    const BATCH: usize = 64;
+    /// Ticks per hand-off (each wakes the recorder thread: a futex wake, costly in a VM).
+    const BATCH: usize = 256;
     /// Batches queued before the clock waits for the recorder (bounds the memory: 2,048 ticks).
-    const QUEUE: usize = 32;
+    const QUEUE: usize = 8;
 
     fn start(mut rec: floe_recorder::Recorder) -> Result<RecorderThread> {
         let (tx, rx) = std::sync::mpsc::sync_channel::<TickBatch>(Self::QUEUE);
@@ -292,26 +336,24 @@ impl RecorderThread {
             .name("recorder".into())
             .spawn(move || {
                 for batch in rx {
-                    for (tick, ns, samples) in batch {
-                        rec.on_tick(tick, ns, &samples);
-                    }
+                    batch.record(&mut rec);
                 }
                 rec
             })
             .context("starting the recorder thread")?;
         Ok(RecorderThread {
             tx: Some(tx),
-            batch: Vec::with_capacity(Self::BATCH),
+            batch: TickBatch::with_capacity(Self::BATCH),
             handle: Some(handle),
         })
     }
 
     /// Hands the pending ticks to the thread.
     fn hand_off(&mut self) {
-        if self.batch.is_empty() {
+        if self.batch.ticks.is_empty() {
             return;
         }
-        let batch = std::mem::replace(&mut self.batch, Vec::with_capacity(Self::BATCH));
+        let batch = std::mem::replace(&mut self.batch, TickBatch::with_capacity(Self::BATCH));
         if let Some(tx) = &self.tx {
             if tx.send(batch).is_err() {
                 // The thread is gone (it panicked): finish() reports it.
@@ -346,14 +388,11 @@ impl RecorderThread {
 }
 
 impl TickSink for RecorderThread {
+    /// Copies the tick's payloads into the batch (the samples are freed by the caller).
     fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
-        self.on_tick_owned(tick, sim_time_ns, samples.clone());
-    }
-
-    fn on_tick_owned(&mut self, tick: u64, sim_time_ns: u64, samples: TickSamples) {
         if self.tx.is_some() {
-            self.batch.push((tick, sim_time_ns, samples));
-            if self.batch.len() >= Self::BATCH {
+            self.batch.push(tick, sim_time_ns, samples);
+            if self.batch.ticks.len() >= Self::BATCH {
                 self.hand_off();
             }
         }
@@ -372,14 +411,6 @@ impl TickSink for Sinks<'_> {
             r.on_tick(tick, sim_time_ns, samples);
         }
         self.writer.on_tick(tick, sim_time_ns, samples);
-    }
-
-    /// The files first, then the recorder's queue takes the samples (no copy of the tick).
-    fn on_tick_owned(&mut self, tick: u64, sim_time_ns: u64, samples: TickSamples) {
-        self.writer.on_tick(tick, sim_time_ns, &samples);
-        if let Some(r) = self.recorder.as_deref_mut() {
-            r.on_tick_owned(tick, sim_time_ns, samples);
-        }
     }
 }
 
