@@ -198,11 +198,19 @@ pub const RECORDING: &str = "recording.rrd";
 
 /// `floe service recorder`: the read-only observer of a distributed run. It writes
 /// `recording.rrd` in the run directory (and streams to a viewer when asked); it never
-/// publishes a sample, so it cannot change the run.
+/// publishes a sample, so it cannot change the run. It runs at [`RECORDER_NICE`].
 fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -> Result<i32> {
     if a.no_recorder {
         anyhow::bail!(
             "floe service recorder --no-recorder: a run without a recorder has no recorder process"
+        );
+    }
+    // Before any thread starts (Zenoh's, Rerun's): they inherit the priority.
+    // SAFETY: setpriority(2) on the calling thread (who = 0) only sets its nice value.
+    if unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, RECORDER_NICE) } != 0 {
+        eprintln!(
+            "floe: recorder: could not lower its priority ({}); recording at normal priority",
+            std::io::Error::last_os_error()
         );
     }
     let dir = a.out.clone().unwrap_or_else(|| default_dir(s, session));
@@ -266,6 +274,13 @@ fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -
         }
     }
 }
+
+/// The recorder process's nice value (lowest priority). A distributed run is a chain of
+/// wake-ups (five sequential hops a tick): the recorder, an observer nobody waits for, must not
+/// hold a core when a service wakes, and catches up in the chain's gaps. Measured on 2 cores
+/// (uhi-general, 9 interleaved runs each): the recorder cost a median 23 % of the real-time
+/// factor at nice 0 and 11 % at nice 19.
+const RECORDER_NICE: libc::c_int = 19;
 
 /// Ticks handed to the in-process recorder thread at once: the payloads of the recorder's keys
 /// ([`floe_recorder::KEYS`]) copied into one buffer.
