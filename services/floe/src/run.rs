@@ -198,7 +198,7 @@ pub const RECORDING: &str = "recording.rrd";
 
 /// `floe service recorder`: the read-only observer of a distributed run. It writes
 /// `recording.rrd` in the run directory (and streams to a viewer when asked); it never
-/// publishes a sample, so it cannot change the run. Rerun's threads run at [`RECORDER_NICE`].
+/// publishes a sample, so it cannot change the run.
 fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -> Result<i32> {
     if a.no_recorder {
         anyhow::bail!(
@@ -207,21 +207,7 @@ fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -
     }
     let dir = a.out.clone().unwrap_or_else(|| default_dir(s, session));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    // A spawned viewer keeps the normal priority; Rerun's threads do not (see RECORDER_NICE).
-    let viewer = services::ViewerArgs {
-        viewer: services::spawn_viewer(&a.viewer),
-        spawn_viewer: false,
-    };
-    let rrd = Some(dir.join(RECORDING));
-    let mut rec = std::thread::scope(|scope| {
-        scope
-            .spawn(|| {
-                lower_priority();
-                services::open_recorder(s, base, rrd, &viewer, session)
-            })
-            .join()
-            .unwrap_or_else(|_| Err(anyhow::anyhow!("recorder: opening the recording panicked")))
-    })?;
+    let mut rec = services::open_recorder(s, base, Some(dir.join(RECORDING)), &a.viewer, session)?;
     let watch = if a.exit_with_mission {
         Some(crate::router::MissionWatch::start(&a.bus.options(session))?)
     } else {
@@ -234,10 +220,7 @@ fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -
         services::RECORDER,
         s.last_tick(),
         s.dt_ns(),
-        &mut LowPriority {
-            rec: &mut rec,
-            lowered: false,
-        },
+        &mut rec,
     );
     match &r {
         Ok(exit) => {
@@ -281,46 +264,6 @@ fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -
             eprintln!("floe: recorder: {e}");
             Ok(1)
         }
-    }
-}
-
-/// The nice value (lowest priority) of the recorder process's recording threads: Rerun's (the
-/// batcher and the file writer: encoding, lz4, writing) and the one that records. A distributed run is a chain of wake-ups (five
-/// sequential hops a tick): the recorder, an observer nobody waits for, must not hold a core
-/// when a service wakes, and catches up in the chain's gaps. The thread that records is lowered
-/// too, from the first tick on ([`LowPriority`]). Zenoh's threads, which take the journals off
-/// the socket into the observer's queue, keep the normal priority: the clock publishes the
-/// journals with congestion control *Block*, and a starved reader would stall the run on a busy
-/// machine. Measured on 2 cores (uhi-general, interleaved runs): see docs/performance.md.
-const RECORDER_NICE: libc::c_int = 19;
-
-/// The recorder as the observer's sink: from the first tick on (the session is open, Zenoh's
-/// threads have started at the normal priority), the thread that decodes and records runs at
-/// [`RECORDER_NICE`] too.
-struct LowPriority<'a> {
-    rec: &'a mut floe_recorder::Recorder,
-    lowered: bool,
-}
-
-impl TickSink for LowPriority<'_> {
-    fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
-        if !self.lowered {
-            self.lowered = true;
-            lower_priority();
-        }
-        self.rec.on_tick(tick, sim_time_ns, samples);
-    }
-}
-
-/// Lowers the calling thread's priority to [`RECORDER_NICE`]; threads it starts inherit it.
-fn lower_priority() {
-    // SAFETY: setpriority(2) on the calling thread (who = 0) only sets its nice value.
-    if unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, RECORDER_NICE) } != 0 {
-        eprintln!(
-            "floe: recorder: could not lower the priority of its Rerun threads ({}); they run \
-             at normal priority",
-            std::io::Error::last_os_error()
-        );
     }
 }
 

@@ -242,19 +242,6 @@ pub struct ViewerArgs {
     pub spawn_viewer: bool,
 }
 
-/// The viewer address of `v`, after starting a viewer when it asks for one (`--spawn-viewer`;
-/// a viewer that cannot start is a note on stderr, not an error).
-pub fn spawn_viewer(v: &ViewerArgs) -> Option<String> {
-    let mut viewer = v.viewer.clone();
-    if v.spawn_viewer {
-        match floe_recorder::output::spawn_viewer() {
-            Ok(addr) => viewer = Some(viewer.unwrap_or(addr)),
-            Err(note) => eprintln!("floe: {note}"),
-        }
-    }
-    viewer
-}
-
 /// Opens a recorder writing `rrd` (if any) and streaming as `v` asks. Skipped viewers are
 /// printed as one note line each on stderr; nothing here fails for a missing viewer.
 pub fn open_recorder(
@@ -264,7 +251,13 @@ pub fn open_recorder(
     v: &ViewerArgs,
     recording_id: &str,
 ) -> Result<floe_recorder::Recorder> {
-    let viewer = spawn_viewer(v);
+    let mut viewer = v.viewer.clone();
+    if v.spawn_viewer {
+        match floe_recorder::output::spawn_viewer() {
+            Ok(addr) => viewer = Some(viewer.unwrap_or(addr)),
+            Err(note) => eprintln!("floe: {note}"),
+        }
+    }
     let opened = floe_recorder::open(&floe_recorder::Outputs {
         rrd,
         viewer,
