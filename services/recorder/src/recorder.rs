@@ -52,8 +52,10 @@ pub const TRAIL_STRIDE: u64 = 5;
 /// Points per trajectory segment before a new segment entity starts (10 s of track: a
 /// growing segment is re-logged whole, so short segments keep the re-logged data small).
 pub const SEGMENT_POINTS: usize = 50;
-/// Ticks of buffered columns before they are sent.
-const FLUSH_TICKS: usize = 2500;
+/// Ticks of buffered columns before they are sent (10 s of sim time): bounds what a killed
+/// recorder loses however fast the run goes (at 120× real time, [`FLUSH_WALL`] alone would
+/// leave 600 ticks unsent).
+const FLUSH_TICKS: usize = 250;
 /// Longest time buffered columns wait before they are sent (keeps a live viewer current).
 const FLUSH_WALL: Duration = Duration::from_millis(200);
 
