@@ -31,7 +31,7 @@
 //!
 //! All functions work on fixed-size `nalgebra` matrices: no heap allocation.
 
-use nalgebra::{SMatrix, SVector};
+use nalgebra::{Matrix3, SMatrix, SVector};
 
 /// The infinity norm (maximum absolute row sum).
 pub fn inf_norm<const R: usize, const C: usize>(a: &SMatrix<f64, R, C>) -> f64 {
@@ -213,6 +213,52 @@ pub fn closed_form_phi_qd<const N: usize>(
         eye + a * h,
         q_c * h + (aq + aq.transpose()) * (0.5 * h * h) + aqat * (h * h * h / 3.0),
     )
+}
+
+/// The covariance propagation `Φ P Φᵀ + Q_d` of the thesis filter without forming `Φ`, `Q_d`
+/// or any `N × N` product: for `A` whose only non-zero block is the 3 × 3 `b` at block row
+/// `row`, block column `col` (`row ≠ col`, so `A² = 0`; eq. 3.7 frozen: `b = R(Θ̂)` at
+/// `(p, v)`), `Φ = I + E`, `E = A h`, and
+///
+/// * `Φ P = P + E P`, where `E P` is zero but for its rows `row`: `h b P[col, :]`;
+/// * `(Φ P) Φᵀ = W + W Eᵀ` (`W = Φ P`), where `W Eᵀ` is zero but for its columns `row`:
+///   `W[:, col] (h b)ᵀ`;
+/// * `Q_d = Q h + (A Q + Q Aᵀ) h²/2 + A Q Aᵀ h³/3` ([`closed_form_phi_qd`]) with `A Q` zero but
+///   for its rows `row`: `Z = b Q[col, :]`, so `Q Aᵀ` is `Zᵀ` in the columns `row` and `A Q Aᵀ`
+///   is `Z[:, col] bᵀ` in the block `(row, row)`.
+///
+/// Two `3 × N × 3` products for `Φ P Φᵀ` (162 multiplications at `N = 9`, against 1,458 for
+/// the dense `Φ P Φᵀ`) and two for `Q_d`. The same matrix as the dense formula up to round-off:
+/// the sums skip the exact zeros of `Φ` and `A`, and the rest is associated differently
+/// (tested against it to 1e-15 relative). `q_c` must be symmetric.
+pub fn single_block_propagation<const N: usize>(
+    p: &SMatrix<f64, N, N>,
+    q_c: &SMatrix<f64, N, N>,
+    b: &Matrix3<f64>,
+    row: usize,
+    col: usize,
+    h: f64,
+) -> SMatrix<f64, N, N> {
+    debug_assert!(row != col && row + 3 <= N && col + 3 <= N);
+    let m = b * h;
+    let mut w = *p;
+    let mp = m * p.fixed_rows::<3>(col);
+    let mut rows = w.fixed_rows_mut::<3>(row);
+    rows += mp;
+    let wm = w.fixed_columns::<3>(col) * m.transpose();
+    let mut cols = w.fixed_columns_mut::<3>(row);
+    cols += wm;
+    let z = b * q_c.fixed_rows::<3>(col);
+    let h2 = 0.5 * h * h;
+    let mut qd = q_c * h;
+    let mut rows = qd.fixed_rows_mut::<3>(row);
+    rows += z * h2;
+    let mut cols = qd.fixed_columns_mut::<3>(row);
+    cols += z.transpose() * h2;
+    let zb = z.fixed_columns::<3>(col) * b.transpose();
+    let mut aa = qd.fixed_view_mut::<3, 3>(row, row);
+    aa += zb * (h * h * h / 3.0);
+    w + qd
 }
 
 /// `(Φ, Q_d)` for any `A` by the scaled Taylor series and doubling described in the module
@@ -428,6 +474,35 @@ mod tests {
             let (phi3, qd3) = series(&a, &q, h);
             assert!(max_abs(&(phi3 - phi)) < 1e-14);
             assert!(max_abs(&(qd3 - qd)) < 1e-14 * max_abs(&qd));
+        }
+    }
+
+    /// The structured propagation equals the dense `Φ P Φᵀ + Q_d` of the closed form, for a
+    /// full SPD `P` and `Q` (every block coupled, unlike the thesis filter's), at the thesis'
+    /// `(p, v)` block and at another off-diagonal block. Tolerance 1e-15 relative: the two
+    /// differ only in how the same products are summed.
+    #[test]
+    fn single_block_propagation_equals_the_dense_formula() {
+        let p = spd_q() * 1e3 + SMatrix::<f64, 9, 9>::identity() * 0.5;
+        for (theta, h) in [
+            (Vector3::new(0.1, -0.2, 2.0), 0.01),
+            (Vector3::new(-0.5, 0.8, -2.9), 0.04),
+            (Vector3::new(0.3, 0.0, 1.0), 0.5),
+        ] {
+            let r = crate::kinematics::EulerTrig::new(&theta).r();
+            let q = spd_q();
+            for (row, col) in [(0, 6), (3, 0)] {
+                let mut a = SMatrix::<f64, 9, 9>::zeros();
+                a.fixed_view_mut::<3, 3>(row, col).copy_from(&r);
+                let (phi, qd) = closed_form_phi_qd(&a, &q, h);
+                let dense = phi * p * phi.transpose() + qd;
+                let fast = single_block_propagation(&p, &q, &r, row, col, h);
+                let err = max_abs(&(fast - dense));
+                assert!(
+                    err <= 1e-15 * max_abs(&dense),
+                    "block ({row}, {col}), h = {h}: {err}"
+                );
+            }
         }
     }
 

@@ -16,7 +16,10 @@
 //!   Van Loan from the continuous noise `Q + G_imu Σ_imu G_imuᵀ (+ bias noise)`.
 //! * **Update** (Table 2.1): `K = P̄ Hᵀ (H P̄ Hᵀ + R)⁻¹`, `x̂ = x̄ + K ν`, Joseph form
 //!   `P̂ = (I − K H) P̄ (I − K H)ᵀ + K R Kᵀ`. `H` selects states (eq. 3.9), so `H P Hᵀ` and
-//!   `P Hᵀ` are read off `P` directly.
+//!   `P Hᵀ` are read off `P` directly, and the Joseph form is evaluated expanded,
+//!   `P̄ − K H P̄ − (K H P̄)ᵀ + K S Kᵀ` (the same matrix for any gain, `O(N² M)`).
+//! * The thesis filter's `Φ P Φᵀ + Q_d` is computed on the one non-zero block of its `A`
+//!   ([`discretise::single_block_propagation`]), not as dense `N × N` products.
 //! * **Checks** after every propagation and update: angles wrapped to `(−π, π]`, `P`
 //!   symmetrised (`(P + Pᵀ)/2`), state and `P` finite, `P` positive definite (Cholesky).
 
@@ -289,18 +292,22 @@ impl<const N: usize> Filter<N> {
         let x_mid = self.x + k1 * (0.5 * h);
         let trig_mid = self.trig_checked(tick, &x_mid)?;
         let k2 = self.f(&x_mid, u, &trig_mid);
-        let a = self.system_matrix(&x_mid, u, &trig_mid);
         let qc = self.process_psd(&x_mid, &trig_mid);
-        let (phi, qd) = if N == 9 && self.model.linearisation == Linearisation::Frozen {
-            // Thesis hot path: A² = 0 (only the R block), exact closed form.
-            discretise::closed_form_phi_qd(&a, &qc, h)
-        } else if let Some(e) = self.model.errors {
-            discretise_with_error_states(&a, &qc, h, &e)
+        if N == 9 && self.model.linearisation == Linearisation::Frozen {
+            // Thesis hot path: A's only block is R at (p, v) (`system_matrix`), A² = 0, and
+            // Φ P Φᵀ + Q_d is exact in closed form, computed on that block alone.
+            self.p =
+                discretise::single_block_propagation(&self.p, &qc, &trig_mid.r(), P_IDX, V_IDX, h);
         } else {
-            discretise::series(&a, &qc, h)
-        };
+            let a = self.system_matrix(&x_mid, u, &trig_mid);
+            let (phi, qd) = if let Some(e) = self.model.errors {
+                discretise_with_error_states(&a, &qc, h, &e)
+            } else {
+                discretise::series(&a, &qc, h)
+            };
+            self.p = phi * self.p * phi.transpose() + qd;
+        }
         self.x += k2 * h;
-        self.p = phi * self.p * phi.transpose() + qd;
         self.t_s += h;
         self.wrap_angles();
         self.check(tick, Stage::Predict)
@@ -333,13 +340,13 @@ impl<const N: usize> Filter<N> {
         let nis = nu.dot(&s_inv_nu);
         let k = pht * chol.inverse();
         self.x += k * nu;
-        let mut ikh = SMatrix::<f64, N, N>::identity();
-        for (c, &i) in idx.iter().enumerate() {
-            let mut col = ikh.column_mut(i);
-            col -= k.column(c);
-        }
-        let kr = SMatrix::<f64, N, M>::from_fn(|a, b| k[(a, b)] * r[b]);
-        self.p = ikh * self.p * ikh.transpose() + kr * k.transpose();
+        // The Joseph form expanded: with H P̄ = phtᵀ (P̄ symmetric) and S = H P̄ Hᵀ + R,
+        // (I − K H) P̄ (I − K H)ᵀ + K R Kᵀ = P̄ − K phtᵀ − (K phtᵀ)ᵀ + K S Kᵀ, for any K,
+        // so it keeps the Joseph form's tolerance of a sub-optimal gain. Three N × N × M
+        // products instead of two dense N × N × N ones.
+        let khp = k * pht.transpose();
+        let ks = k * s;
+        self.p = self.p - khp - khp.transpose() + ks * k.transpose();
         self.wrap_angles();
         self.check(tick, stage)?;
         Ok(nis)
@@ -409,13 +416,22 @@ impl<const N: usize> Filter<N> {
     }
 
     /// Symmetrises `P`, then checks finiteness and positive definiteness.
+    ///
+    /// The fast factorisation ([`fast_positive_definite`]) reads every value of the lower
+    /// triangle (after symmetrising, every value of `P`) and fails on any non-finite one, so
+    /// when it succeeds `P` is finite and positive definite; only when it fails are the
+    /// finiteness scan and nalgebra's Cholesky run to tell the two errors apart. The outcome
+    /// is the one of the scan-then-factorise order, at the cost of one factorisation.
     fn check(&mut self, tick: u64, stage: Stage) -> Result<(), EstimatorError> {
-        self.p = (self.p + self.p.transpose()) * 0.5;
+        symmetrise(&mut self.p);
         if !all_finite(self.x.as_slice()) {
             return Err(EstimatorError::NonFinite {
                 tick,
                 what: format!("state estimate after the {stage}"),
             });
+        }
+        if fast_positive_definite(&self.p) {
+            return Ok(());
         }
         if !all_finite(self.p.as_slice()) {
             return Err(EstimatorError::NonFinite {
@@ -423,7 +439,7 @@ impl<const N: usize> Filter<N> {
                 what: format!("covariance after the {stage}"),
             });
         }
-        if !positive_definite(&self.p) {
+        if Cholesky::new(self.p).is_none() {
             return Err(EstimatorError::NotPositiveDefinite {
                 tick,
                 stage,
@@ -476,6 +492,20 @@ fn discretise_with_error_states<const N: usize>(
     (phi, qd)
 }
 
+/// `P ← (P + Pᵀ)/2` in place, without the temporaries: the same values (each pair summed as
+/// `p_rc + p_cr`, the diagonal as `p_ii + p_ii`, both halved).
+fn symmetrise<const N: usize>(p: &mut SMatrix<f64, N, N>) {
+    let m = p.as_mut_slice();
+    for c in 0..N {
+        m[c + N * c] = (m[c + N * c] + m[c + N * c]) * 0.5;
+        for r in c + 1..N {
+            let v = (m[r + N * c] + m[c + N * r]) * 0.5;
+            m[r + N * c] = v;
+            m[c + N * r] = v;
+        }
+    }
+}
+
 /// Every value finite: the largest exponent field below the all-ones of ∞ and NaN (branch-free,
 /// so that it vectorises, unlike an early-exit `all`).
 fn all_finite(v: &[f64]) -> bool {
@@ -490,6 +520,7 @@ fn all_finite(v: &[f64]) -> bool {
 /// value nalgebra computes (a zero pivot possibly with another sign, rejected either way):
 /// "all pivots > 0" here is nalgebra's answer. Any other outcome (a pivot ≤ 0 or NaN, or a
 /// non-finite value on the way) is settled by nalgebra's own factorisation.
+#[cfg(test)]
 fn positive_definite<const N: usize>(p: &SMatrix<f64, N, N>) -> bool {
     if fast_positive_definite(p) {
         return true;
@@ -709,6 +740,32 @@ mod tests {
         assert_eq!(positive_definite(&p), Cholesky::new(p).is_some());
         p[(5, 1)] = f64::NAN;
         assert_eq!(positive_definite(&p), Cholesky::new(p).is_some());
+    }
+
+    /// `Filter::check` trusts a successful fast factorisation to mean "finite" too: it fails
+    /// on a non-finite value anywhere in a symmetric matrix, SPD but for that value, at every
+    /// position (diagonal and off-diagonal, both signs of ∞ and NaN).
+    #[test]
+    fn fast_positive_definite_fails_on_any_non_finite_value() {
+        let l = SMatrix::<f64, 9, 9>::from_fn(|i, j| {
+            if j <= i {
+                0.2 + 0.05 * ((i * 3 + j) % 7) as f64
+            } else {
+                0.0
+            }
+        });
+        let spd = l * l.transpose() + SMatrix::<f64, 9, 9>::identity();
+        assert!(fast_positive_definite(&spd));
+        for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+            for r in 0..9 {
+                for c in 0..=r {
+                    let mut p = spd;
+                    p[(r, c)] = bad;
+                    p[(c, r)] = bad;
+                    assert!(!fast_positive_definite(&p), "{bad} at ({r}, {c})");
+                }
+            }
+        }
     }
 
     /// Joseph-form update of a scalar measurement: with the optimal gain it equals the short
