@@ -156,6 +156,28 @@ pub struct Children {
 }
 
 impl Children {
+    /// The run's child processes, watched with the faults of `--kill` and `--stop` (a stop is
+    /// a fault with `kill: false`) and, when `--inject` names any, the injector of those on the
+    /// bus options `inject_on` gives (called only then).
+    pub fn with_faults(
+        procs: Vec<ChildProc>,
+        kill: &[Fault],
+        stop: &[Fault],
+        inject: &[crate::inject::Injection],
+        inject_on: impl FnOnce() -> floe_bus::BusOptions,
+    ) -> Result<Self, BusError> {
+        let faults = kill
+            .iter()
+            .cloned()
+            .chain(stop.iter().cloned().map(|f| Fault { kill: false, ..f }))
+            .collect();
+        let mut children = Children::new(procs, faults);
+        if !inject.is_empty() {
+            children.injector = Some(crate::inject::Injector::new(&inject_on(), inject.to_vec())?);
+        }
+        Ok(children)
+    }
+
     pub fn new(procs: Vec<ChildProc>, faults: Vec<Fault>) -> Self {
         Children {
             procs,

@@ -886,21 +886,15 @@ fn run_inner(a: RunArgs) -> Result<i32> {
                         spawn_floe(services::RECORDER, &full).context("starting the recorder")?,
                     );
                 }
-                let faults: Vec<Fault> = a
-                    .kill
-                    .iter()
-                    .cloned()
-                    .chain(a.stop.iter().cloned().map(|f| Fault { kill: false, ..f }))
-                    .collect();
-                let mut children = Children::new(procs, faults);
-                if !a.inject.is_empty() {
-                    let mut o = bus.options(&session);
-                    o.listen.clear();
-                    if o.zenoh_config.is_none() {
-                        o.connect = bus.listen.clone();
-                    }
-                    children.injector = Some(crate::inject::Injector::new(&o, a.inject.clone())?);
-                }
+                let mut children =
+                    Children::with_faults(procs, &a.kill, &a.stop, &a.inject, || {
+                        let mut o = bus.options(&session);
+                        o.listen.clear();
+                        if o.zenoh_config.is_none() {
+                            o.connect = bus.listen.clone();
+                        }
+                        o
+                    })?;
                 let r = floe_bus::run_clock_on(
                     clock_session,
                     &bus.options(&session),

@@ -8,7 +8,7 @@ use floe_bus::testkit::{chain_name, chain_roster, ChainParticipant, CHAIN_LEN};
 use floe_bus::{ClockConfig, NullSink, Participant};
 
 use crate::cli::{new_session_id, BusArgs, ChainArgs};
-use crate::launch::{open_clock_session, spawn_floe, Children, Fault};
+use crate::launch::{open_clock_session, spawn_floe, Children};
 
 /// Base step of the chain: 40 ms, as the thesis runs.
 const DT_NS: u64 = 40_000_000;
@@ -84,18 +84,11 @@ fn run_chain_result(a: &ChainArgs) -> anyhow::Result<ChainResult> {
                 }
                 procs.push(spawn_floe(&name, &args).with_context(|| format!("starting {name}"))?);
             }
-            let faults: Vec<Fault> = a
-                .kill
-                .iter()
-                .cloned()
-                .chain(a.stop.iter().cloned().map(|f| Fault { kill: false, ..f }))
-                .collect();
-            let mut children = Children::new(procs, faults);
-            if !a.inject.is_empty() {
+            let mut children = Children::with_faults(procs, &a.kill, &a.stop, &a.inject, || {
                 let mut o = child_bus.options(&session);
                 o.listen.clear();
-                children.injector = Some(crate::inject::Injector::new(&o, a.inject.clone())?);
-            }
+                o
+            })?;
             let cfg = ClockConfig {
                 last_tick,
                 dt_ns: DT_NS,
