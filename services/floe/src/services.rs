@@ -268,6 +268,7 @@ pub fn open_recorder(
     for note in &opened.notes {
         eprintln!("floe: {note}");
     }
-    floe_recorder::Recorder::new(opened.stream, recorder_config(s, base)?, s.dt_ns())
-        .map_err(|e| anyhow!("recorder: {e}"))
+    let r = floe_recorder::Recorder::new(opened.stream, recorder_config(s, base)?, s.dt_ns())
+        .map_err(|e| anyhow!("recorder: {e}"))?;
+    Ok(if opened.live { r.with_live_viewer() } else { r })
 }

@@ -33,6 +33,9 @@ pub struct Opened {
     pub stream: RecordingStream,
     /// One line per destination that was skipped (no viewer listening, no `rerun` on PATH).
     pub notes: Vec<String>,
+    /// A live viewer is among the sinks (the recorder then sends its columns more often:
+    /// [`crate::Recorder::with_live_viewer`]).
+    pub live: bool,
 }
 
 /// The `rerun+http://HOST:PORT/proxy` URL and socket address of a viewer address.
@@ -94,10 +97,12 @@ pub fn open(out: &Outputs) -> Result<Opened, RecorderError> {
         })?;
         sinks.push(Box::new(sink));
     }
+    let mut live = false;
     if let Some(addr) = &out.viewer {
         let (url, sock) = viewer_url(addr)?;
         if TcpStream::connect_timeout(&sock, Duration::from_millis(500)).is_ok() {
             sinks.push(Box::new(grpc_sink(&url)?));
+            live = true;
         } else {
             notes.push(format!(
                 "--viewer: no Rerun viewer is listening at {sock} (start one with `rerun`); \
@@ -115,7 +120,11 @@ pub fn open(out: &Outputs) -> Result<Opened, RecorderError> {
             .with_blueprint(crate::default_blueprint())
             .set_sinks(sinks)?
     };
-    Ok(Opened { stream, notes })
+    Ok(Opened {
+        stream,
+        notes,
+        live,
+    })
 }
 
 #[cfg(test)]

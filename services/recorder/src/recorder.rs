@@ -53,11 +53,16 @@ pub const TRAIL_STRIDE: u64 = 5;
 /// growing segment is re-logged whole, so short segments keep the re-logged data small).
 pub const SEGMENT_POINTS: usize = 50;
 /// Ticks of buffered columns before they are sent (10 s of sim time): bounds what a killed
-/// recorder loses however fast the run goes (at 120× real time, [`FLUSH_WALL`] alone would
-/// leave 600 ticks unsent).
+/// recorder loses however fast the run goes (at 120× real time, a wall bound of 0.2 s alone
+/// would leave 600 ticks unsent).
 const FLUSH_TICKS: usize = 250;
-/// Longest time buffered columns wait before they are sent (keeps a live viewer current).
-const FLUSH_WALL: Duration = Duration::from_millis(200);
+/// Longest time buffered columns wait before they are sent when only a file is written:
+/// bounds what a killed recorder loses in a slow run. Every send is one chunk per series
+/// (≈ 50), and Rerun's file writer pays per chunk: at 0.2 s the recorder process of a
+/// distributed uhi-general run used 4.9 CPU-s, at 1 s 3.3–3.5 s (2026-12-21, Xeon).
+pub const FLUSH_WALL_FILE: Duration = Duration::from_millis(1000);
+/// The same with a live viewer among the sinks: keeps its plots and vehicle current.
+pub const FLUSH_WALL_LIVE: Duration = Duration::from_millis(200);
 
 /// The sample keys of a mission tick.
 pub const KEYS: [&str; 5] = [
@@ -183,6 +188,8 @@ pub struct Recorder {
     los: BeamColumn,
     buffered_ticks: usize,
     last_flush: Instant,
+    /// [`FLUSH_WALL_FILE`], or [`FLUSH_WALL_LIVE`] with a live viewer.
+    flush_wall: Duration,
     trail_true: Trail,
     trail_est: Trail,
     collisions: Vec<[f32; 3]>,
@@ -224,6 +231,7 @@ impl Recorder {
             los: BeamColumn::default(),
             buffered_ticks: 0,
             last_flush: Instant::now(),
+            flush_wall: FLUSH_WALL_FILE,
             trail_true: Trail::new("world/trajectory/true", [214, 39, 40]),
             trail_est: Trail::new("world/trajectory/estimate", [31, 119, 180]),
             collisions: Vec::new(),
@@ -234,6 +242,13 @@ impl Recorder {
         };
         r.log_static()?;
         Ok(r)
+    }
+
+    /// Sends the buffered columns at least every [`FLUSH_WALL_LIVE`] instead of every
+    /// [`FLUSH_WALL_FILE`]: for a stream with a live viewer among its sinks.
+    pub fn with_live_viewer(mut self) -> Self {
+        self.flush_wall = FLUSH_WALL_LIVE;
+        self
     }
 
     /// The recording stream (e.g. to flush it or add sinks).
@@ -570,7 +585,7 @@ impl Recorder {
 
         self.stats.ticks += 1;
         self.stats.last_tick = Some(tick);
-        if self.buffered_ticks >= FLUSH_TICKS || self.last_flush.elapsed() >= FLUSH_WALL {
+        if self.buffered_ticks >= FLUSH_TICKS || self.last_flush.elapsed() >= self.flush_wall {
             self.flush_columns()?;
         }
         Ok(())
