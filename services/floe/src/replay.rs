@@ -261,13 +261,7 @@ pub fn replay(a: ReplayArgs) -> Result<i32> {
             .unwrap_or_default()
     );
     let mut rec = if a.to_rrd.is_some() || streaming {
-        Some(services::open_recorder(
-            &s,
-            &base,
-            a.to_rrd.clone(),
-            &a.viewer,
-            &id,
-        )?)
+        Some(services::open_recorder(&s, &base, a.to_rrd.clone(), &a.viewer, &id)?.in_process())
     } else {
         None
     };

@@ -779,13 +779,10 @@ fn run_inner(a: RunArgs) -> Result<i32> {
     let roster = services::roster(services::observers(recorder_on && !a.in_process));
     // In-process the recorder is a sink of this process; distributed it is its own process.
     let mut in_recorder = if recorder_on && a.in_process {
-        Some(RecorderThread::start(services::open_recorder(
-            &s,
-            &base,
-            Some(dir.join(RECORDING)),
-            &a.viewer,
-            &session,
-        )?)?)
+        Some(RecorderThread::start(
+            services::open_recorder(&s, &base, Some(dir.join(RECORDING)), &a.viewer, &session)?
+                .in_process(),
+        )?)
     } else {
         None
     };

@@ -53,9 +53,13 @@ pub const TRAIL_STRIDE: u64 = 5;
 /// growing segment is re-logged whole, so short segments keep the re-logged data small).
 pub const SEGMENT_POINTS: usize = 50;
 /// Ticks of buffered columns before they are sent (10 s of sim time): bounds what a killed
-/// recorder loses however fast the run goes (at 120× real time, a wall bound of 0.2 s alone
-/// would leave 600 ticks unsent).
-const FLUSH_TICKS: usize = 250;
+/// recorder process loses however fast the run goes (at 120× real time, a wall bound of
+/// 0.2 s alone would leave 600 ticks unsent).
+pub const FLUSH_TICKS: usize = 250;
+/// The same for a recorder in the run's own process (`floe run --in-process`, `floe replay`):
+/// no recorder process can be killed apart from the run, and a run that fails sends
+/// everything at [`Recorder::finish`]; the wall bound still holds. Ten times fewer chunks.
+pub const FLUSH_TICKS_IN_PROCESS: usize = 2500;
 /// Longest time buffered columns wait before they are sent when only a file is written:
 /// bounds what a killed recorder loses in a slow run. Every send is one chunk per series
 /// (≈ 50), and Rerun's file writer pays per chunk: at 0.2 s the recorder process of a
@@ -190,6 +194,8 @@ pub struct Recorder {
     last_flush: Instant,
     /// [`FLUSH_WALL_FILE`], or [`FLUSH_WALL_LIVE`] with a live viewer.
     flush_wall: Duration,
+    /// [`FLUSH_TICKS`], or [`FLUSH_TICKS_IN_PROCESS`].
+    flush_ticks: usize,
     trail_true: Trail,
     trail_est: Trail,
     collisions: Vec<[f32; 3]>,
@@ -232,6 +238,7 @@ impl Recorder {
             buffered_ticks: 0,
             last_flush: Instant::now(),
             flush_wall: FLUSH_WALL_FILE,
+            flush_ticks: FLUSH_TICKS,
             trail_true: Trail::new("world/trajectory/true", [214, 39, 40]),
             trail_est: Trail::new("world/trajectory/estimate", [31, 119, 180]),
             collisions: Vec::new(),
@@ -248,6 +255,13 @@ impl Recorder {
     /// [`FLUSH_WALL_FILE`]: for a stream with a live viewer among its sinks.
     pub fn with_live_viewer(mut self) -> Self {
         self.flush_wall = FLUSH_WALL_LIVE;
+        self
+    }
+
+    /// Sends the buffered columns every [`FLUSH_TICKS_IN_PROCESS`] ticks instead of every
+    /// [`FLUSH_TICKS`]: for a recorder in the run's own process.
+    pub fn in_process(mut self) -> Self {
+        self.flush_ticks = FLUSH_TICKS_IN_PROCESS;
         self
     }
 
@@ -585,7 +599,7 @@ impl Recorder {
 
         self.stats.ticks += 1;
         self.stats.last_tick = Some(tick);
-        if self.buffered_ticks >= FLUSH_TICKS || self.last_flush.elapsed() >= self.flush_wall {
+        if self.buffered_ticks >= self.flush_ticks || self.last_flush.elapsed() >= self.flush_wall {
             self.flush_columns()?;
         }
         Ok(())
