@@ -15,8 +15,9 @@
 //!    and carry this session, the clock as sender and the key's topic; each journaled sample
 //!    must be a declared output of a roster participant at a tick within the run. Anything
 //!    else is rejected and counted, never used. Samples are completed per tick in order by the
-//!    same [`TickCollector`] the clock uses (so the observer's digest equals the run's,
-//!    checked anew from the payloads) and handed to the sink.
+//!    same [`TickCollector`] the clock uses and handed to the sink. The observer's collector
+//!    counts samples but does not hash them ([`floe_bus::RunDigest::counting_only`]): the
+//!    run's digest is the clock's.
 //! 3. **End.** The clock's last journal carries the grant that ends the run. `Finished` for
 //!    tick T: complete every tick up to T, then return. `Failed` at tick T (the clock's first
 //!    incomplete tick): complete what arrives of ticks < T for a short grace, then return with
@@ -47,7 +48,8 @@ enum Event {
 /// How the observed run ended.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObserverExit {
-    /// What the observer completed (its digest equals the clock's for the same ticks).
+    /// What the observer completed: its ticks and samples (its digest is empty: the observer
+    /// counts, the clock hashes).
     pub summary: RunSummary,
     /// `None` when the run finished; the clock's reason when it failed.
     pub failure: Option<String>,
@@ -180,6 +182,8 @@ pub fn run_observer(
 
     let mut rej = Rejections::default();
     let mut collector = TickCollector::new(last_tick, dt_ns);
+    // The run's digest is the clock's; the observer only counts (no SHA-256 per sample).
+    collector.digest = floe_bus::RunDigest::counting_only();
     let mut alive: BTreeSet<String> = BTreeSet::new();
     let mut needed: BTreeSet<String> = roster.members().into_iter().collect();
     needed.insert(CLOCK.to_string());
