@@ -17,7 +17,9 @@
 //!    plant steps/s and real-time factor, sensors and estimator (EKF) steps/s; the controller's
 //!    step on the ticks where the MPC solves (p50, p99) in `uhi-mpc`. Rates and quantiles are
 //!    taken on the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`), so that other processes on a
-//!    shared machine do not count; the MPC's wall p99 is printed beside it;
+//!    shared machine do not count; the MPC's wall p99 is printed beside it. Reading that clock
+//!    is a system call (0.77 µs on a VM), so the timer's own cost, measured in the same run on
+//!    empty calls, is subtracted from every step;
 //! 4. `floe sweep` of `--sweep-seeds` seeds of `uhi-risk-willing` with one and with two jobs;
 //! 5. the peak resident memory (VmHWM at exit) of each service process and of the clock in the
 //!    distributed `uhi-general` run;
@@ -280,14 +282,41 @@ impl floe_bus::Participant for Timed {
         sim_time_ns: u64,
         inputs: &floe_bus::Inputs<'_>,
     ) -> Result<Vec<floe_bus::Output>, floe_bus::StepError> {
-        let c = thread_cpu_s();
-        let t = Instant::now();
-        let out = self.inner.step(tick, sim_time_ns, inputs);
-        let dt = t.elapsed().as_secs_f64();
-        let dc = thread_cpu_s() - c;
+        let (dt, dc, out) = timed(|| self.inner.step(tick, sim_time_ns, inputs));
         self.times.lock().expect("step times").push((tick, dt, dc));
         out
     }
+}
+
+/// One timed call: (wall s, thread CPU s, what `f` returned). Used by [`Timed`] and by the
+/// timer's calibration ([`timer_overhead`]), so both measure the same instructions around `f`.
+#[inline(always)]
+fn timed<R>(f: impl FnOnce() -> R) -> (f64, f64, R) {
+    let c = thread_cpu_s();
+    let t = Instant::now();
+    let r = f();
+    let dt = t.elapsed().as_secs_f64();
+    let dc = thread_cpu_s() - c;
+    (dt, dc, r)
+}
+
+/// Empty calls timed by [`timer_overhead`].
+const TIMER_CALIBRATION_CALLS: usize = 20_000;
+
+/// What [`timed`] adds to every interval it measures, as (wall s, CPU s): the medians over
+/// [`TIMER_CALIBRATION_CALLS`] empty calls. Reading the thread's CPU clock is a system call
+/// (0.77 µs each on the 2026-12-21 AMD EPYC VM, against 28 ns for the monotonic clock), and
+/// about one call's worth falls inside every interval: a fifth of a plant step there. The
+/// per-step rates of the table are corrected by it.
+fn timer_overhead() -> (f64, f64) {
+    let mut wall = Vec::with_capacity(TIMER_CALIBRATION_CALLS);
+    let mut cpu = Vec::with_capacity(TIMER_CALIBRATION_CALLS);
+    for _ in 0..TIMER_CALIBRATION_CALLS {
+        let (dw, dc, ()) = timed(|| std::hint::black_box(()));
+        wall.push(dw);
+        cpu.push(dc);
+    }
+    (quantile(&mut wall, 0.5), quantile(&mut cpu, 0.5))
 }
 
 /// Mean payload bytes per sample (a sink).
@@ -318,7 +347,9 @@ struct TimedMission {
 }
 
 /// Times every service's step in an in-process run of `path`.
-fn timed_mission(path: &std::path::Path) -> anyhow::Result<TimedMission> {
+/// `overhead` (wall s, CPU s; [`timer_overhead`]) is subtracted from every step's times, so a
+/// single step can come out slightly negative; sums and quantiles are what the table uses.
+fn timed_mission(path: &std::path::Path, overhead: (f64, f64)) -> anyhow::Result<TimedMission> {
     let s = crate::scenario::Scenario::load(path).map_err(|e| anyhow::anyhow!("{e}"))?;
     let base = path.parent().unwrap_or(std::path::Path::new("."));
     let mut parts: Vec<Box<dyn floe_bus::Participant>> = Vec::new();
@@ -340,7 +371,14 @@ fn timed_mission(path: &std::path::Path) -> anyhow::Result<TimedMission> {
     Ok(TimedMission {
         times: handles
             .into_iter()
-            .map(|h| std::mem::take(&mut *h.lock().expect("step times")))
+            .map(|h| {
+                let mut v = std::mem::take(&mut *h.lock().expect("step times"));
+                for (_, w, c) in &mut v {
+                    *w -= overhead.0;
+                    *c -= overhead.1;
+                }
+                v
+            })
             .collect(),
         mean_bytes: sink.bytes as f64 / sink.samples.max(1) as f64,
         dt_s: s.scenario.dt_s,
@@ -506,8 +544,9 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
 
     // 3. Cores, timed inside in-process missions (also gives the mean sample size).
     eprintln!("floe bench: timing the services in-process (uhi-general, uhi-mpc)");
-    let general = timed_mission(&scen("uhi-general"))?;
-    let mpc = timed_mission(&scen("uhi-mpc"))?;
+    let overhead = timer_overhead();
+    let general = timed_mission(&scen("uhi-general"), overhead)?;
+    let mpc = timed_mission(&scen("uhi-mpc"), overhead)?;
     // Steps per second of CPU time (the machine is shared: wall time counts other processes).
     let steps_per_s = |m: &TimedMission, i: usize| {
         let total: f64 = m.times[i].iter().map(|(_, _, c)| c).sum();
@@ -711,6 +750,11 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
             yes(ratio <= 1.5)
         ));
     }
+    line(format!(
+        "| timer overhead per timed step (median of {TIMER_CALIBRATION_CALLS} empty calls: two thread CPU clock reads), subtracted from the step rows below | {:.3} µs CPU, {:.3} µs wall | — | — |",
+        overhead.1 * 1e6,
+        overhead.0 * 1e6
+    ));
     let plant_rtf = plant_sps * general.dt_s;
     line(format!(
         "| plant step (core + codec, uhi-general), per CPU second | {plant_sps:.0} steps/s = {plant_rtf:.0}× real time | ≥ 20,000× | {} |",
@@ -810,6 +854,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
             "controller_pid_steps_per_s": controller_pid_sps, "supervisor_steps_per_s": supervisor_sps,
             "mpc_tick_cpu_p50_ms": mpc_p50 * 1e3, "mpc_tick_cpu_p99_ms": mpc_p99 * 1e3,
             "mpc_tick_wall_p99_ms": mpc_wall_p99 * 1e3, "step_rates_basis": "thread CPU time",
+            "timer_overhead_cpu_us": overhead.1 * 1e6, "timer_overhead_wall_us": overhead.0 * 1e6,
             "mpc_solves": mpc_ticks.len(), "five_steps_us_per_tick": steps_us,
             "in_process_ceiling_rtf": ceiling_rtf,
         },
