@@ -96,6 +96,14 @@ pub fn preset(name: &str) -> Option<Scenario> {
     // 3.2.4). Under the other reading (σ_M stationary, τ = 10 s) the unmeasured roll and pitch
     // of the 9-state filter wander by tens of degrees and the UHI cases hit the ice.
     let mut sensors = SensorsConfig::thesis_literal();
+    if uhi {
+        // - Sunlight crosses the ice, then the water: its transmittances multiply (Beer–Lambert,
+        //   eq. 2.12), as section 3.2.3 describes the path and Fig. 4.14 plots it. Eq. 3.5 as
+        //   printed adds them (`RadianceModel::ThesisSum`), which keeps L_sun e^{-c_w a} under
+        //   any ice and moves the L_min = 25 altitude by metres with the draft; under it
+        //   Figs. 4.23–4.24 (the conservative run uses fins and propeller less) do not hold.
+        sensors.uhi.radiance.model = floe_sensors::RadianceModel::BeerLambertProduct;
+    }
     let mut estimator = EstimatorConfig::thesis(0.0);
     estimator.linearisation = floe_estimator::Linearisation::Frozen;
     if stem == "aided-ekf" {

@@ -5,7 +5,7 @@
 //! | `perfect_state_reaches_all_13_waypoints` | `perfect-state`, 1300 s | every Table B.1 waypoint passed within R_acc by the true position, in order; no collision |
 //! | `sensors_ekf_completes_with_equal_digests` | `sensors-ekf` | completes; the report states the final drift; `--in-process` and distributed digests are equal |
 //! | `uhi_general_settles_near_l_min_on_level_ice` | `uhi-general` | on level ice the radiance settles near L_min; desired altitude and ice draft are negatively correlated (Fig. 4.13) |
-//! | `conservative_keeps_away_risk_willing_comes_closer` | `uhi-conservative`, `uhi-risk-willing` | the conservative run keeps a larger mean altitude (Fig. 4.19), the risk-willing run comes closer to the ice (5th percentile of altitude); actuator use is printed, not asserted (see the test) |
+//! | `conservative_keeps_away_risk_willing_comes_closer` | `uhi-conservative`, `uhi-risk-willing` | the conservative run keeps a larger mean altitude (Fig. 4.19), the risk-willing run comes closer to the ice (5th percentile of altitude) and works its stern fin and propeller harder (Figs. 4.23–4.24) |
 //!
 //! **Why perfect-state runs 1300 s.** Table B.1's lawn-mower route from the section 3.1 start
 //! (N 225, E 50) is 1640 m long (200 m, then six 30 m and six 210 m legs). Passing each
@@ -356,8 +356,19 @@ fn conservative_keeps_away_risk_willing_comes_closer() {
         pw < pc,
         "risk-willing p5 altitude {pw:.2} m vs conservative {pc:.2} m"
     );
-    // Not asserted: Fig. 4.23–4.24's "the conservative run uses the stern fin and propeller
-    // less". On floe's generated ice (3 m level draft) eq. 3.5's sun-through-ice term moves the
-    // L_min = 25 equilibrium altitude by several metres with the draft, so the conservative
-    // a_d varies more than the risk-willing one and so do its fins (printed above).
+    // Fig. 4.23–4.24: the risk-willing vehicle, nearer the ice and with a four times faster
+    // reaction coefficient, works its stern fin and propeller harder (the spread of their
+    // 1 s means; seed 1: fin 0.0063 vs 0.0118 rad, shaft 0.127 vs 0.137 rev/s). This holds with
+    // the scenarios' Beer–Lambert radiance (sunlight through ice, then water). Under eq. 3.5
+    // as printed (`model = "thesis_sum"`) it does not: the sun's water term alone keeps the
+    // L_min = 25 altitude far from the ice and moves it by metres with the draft, so the
+    // conservative fins work harder (0.0131 vs 0.0048 rad; README, "where floe departs").
+    assert!(
+        sc < sw,
+        "stern fin: conservative {sc:.4} rad vs risk-willing {sw:.4} rad (Fig. 4.24)"
+    );
+    assert!(
+        nc < nw,
+        "shaft speed: conservative {nc:.4} rev/s vs risk-willing {nw:.4} rev/s (Fig. 4.23)"
+    );
 }

@@ -5,13 +5,15 @@
 //! W m⁻² sr⁻¹ nm⁻¹, broken down into the sunlight term, the lamp term and backscatter, plus the
 //! total saturated at the sensor maximum (100, section 4.4.2).
 //!
-//! * [`RadianceModel::ThesisSum`] (default), eq. 3.5 exactly as printed:
+//! * [`RadianceModel::ThesisSum`] ([`RadianceParams::thesis`]), eq. 3.5 exactly as printed:
 //!   `L = L_sun (e^{−c_i (t + t_s)} + e^{−c_w a}) + L_ext e^{−2 c_w a} + β`.
 //!   Physically doubtful: the sunlight's ice and water attenuations are *added*, so under
 //!   thick ice the sun term stays at least `L_sun e^{−c_w a}`.
-//! * [`RadianceModel::BeerLambertProduct`] (option): sunlight crosses ice then water, so the
+//! * [`RadianceModel::BeerLambertProduct`]: sunlight crosses ice then water, so the
 //!   transmittances multiply (Beer–Lambert, eq. 2.12):
-//!   `L = L_sun e^{−c_i (t + t_s)} e^{−c_w a} + L_ext e^{−2 c_w a} + β`.
+//!   `L = L_sun e^{−c_i (t + t_s)} e^{−c_w a} + L_ext e^{−2 c_w a} + β`. The path section
+//!   3.2.3 describes and Fig. 4.14 plots; the thesis UHI scenarios use it (`floe::presets`),
+//!   and with it Figs. 4.19–4.24 hold, which they do not under the printed sum.
 //!
 //! Table 4.1 constants: c_i = 1 1/m, c_w = 0.2 1/m, t_s = 0.1 m, β = 5, L_sun = 300,
 //! L_ext = 2000 (radiances in W m⁻² sr⁻¹ nm⁻¹).
