@@ -1,6 +1,8 @@
 """Reaching floe's bus over Zenoh: session options and the command-line arguments ``floe run``
 appends to a participant command (``--name NAME --scenario FILE --session S --join-timeout X
---tick-timeout Y --connect EP``, see ``services/floe/src/run.rs``).
+--tick-timeout Y --connect EP --listen EP``, see ``services/floe/src/run.rs``; a local run's
+endpoints are Unix sockets, ``unixsock-stream/<dir>/<name>.sock``, with ``--loopback tcp``
+there is no ``--listen`` and the participant listens on an ephemeral TCP port).
 
 A session opens as the Rust side opens it (``open_session`` in ``services/bus/src/zenoh_bus.rs``):
 peer mode on the loopback with multicast scouting off and gossip on, unless a standard Zenoh

@@ -39,8 +39,8 @@ use floe_bus::testkit::chain_roster;
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
-use crate::cli::{new_session_id, BenchArgs, BusArgs, ChainArgs};
-use crate::launch::{free_port, spawn_floe};
+use crate::cli::{new_session_id, BenchArgs, BusArgs, ChainArgs, Loopback};
+use crate::launch::{free_port, spawn_floe, SocketDir};
 
 fn bus_opts(session: &str, listen: Vec<String>, connect: Vec<String>) -> floe_bus::BusOptions {
     floe_bus::BusOptions {
@@ -86,11 +86,18 @@ fn echo(session: &str, connect: &str) -> anyhow::Result<i32> {
     Ok(0)
 }
 
-/// Median and p99 of the one-way hop (half the round trip) [s].
-fn ping_pong(pings: u64, payload: usize) -> anyhow::Result<(f64, f64)> {
+/// Median and p99 of the one-way hop (half the round trip) [s], over the links a local run
+/// uses with `--loopback` (the echo connects to this process's endpoint).
+fn ping_pong(pings: u64, payload: usize, loopback: Loopback) -> anyhow::Result<(f64, f64)> {
     let session = new_session_id();
-    let port = free_port()?;
-    let ep = format!("tcp/127.0.0.1:{port}");
+    let sockets = match loopback {
+        Loopback::Unix => Some(SocketDir::create()?),
+        Loopback::Tcp => None,
+    };
+    let ep = match &sockets {
+        Some(d) => d.endpoint("bench"),
+        None => format!("tcp/127.0.0.1:{}", free_port()?),
+    };
     let z = floe_bus::open_session(&bus_opts(&session, vec![ep.clone()], vec![]))?;
     let (tx, rx) = channel::<Vec<u8>>();
     let _sub = z
@@ -192,7 +199,10 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
         let payload = floe_schemas::encode(&v)?;
         payload.len() + 64
     };
-    let (hop_med, hop_p99) = ping_pong(a.pings, envelope_bytes)?;
+    // Both links, the run's first; the ratio is against the run's.
+    let (hop_med, hop_p99) = ping_pong(a.pings, envelope_bytes, a.loopback)?;
+    let other = other_loopback(a.loopback);
+    let (other_med, other_p99) = ping_pong(a.pings, envelope_bytes, other)?;
     let chain = ChainArgs {
         transport: "zenoh".into(),
         ticks: a.ticks,
@@ -209,6 +219,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
             zenoh_config: None,
             connect: vec![],
             listen: vec![],
+            loopback: a.loopback,
             join_timeout: 15.0,
             tick_timeout: 3.0,
         },
@@ -222,16 +233,25 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
         num_cpus()
     );
     println!(
-        "  raw zenoh one-way hop      median {:8.1} µs   p99 {:8.1} µs   ({} round trips)",
+        "  raw zenoh one-way hop      median {:8.1} µs   p99 {:8.1} µs   ({} round trips, {})",
         hop_med * 1e6,
         hop_p99 * 1e6,
-        a.pings
+        a.pings,
+        loopback_name(a.loopback)
     );
     println!(
-        "  chain tick (5 processes)   mean   {:8.1} µs   {:8.0} ticks/s   ({} ticks)",
+        "    the same over {:<13} median {:8.1} µs   p99 {:8.1} µs   ({:.2} × the run's)",
+        loopback_name(other),
+        other_med * 1e6,
+        other_p99 * 1e6,
+        other_med / hop_med.max(1e-12)
+    );
+    println!(
+        "  chain tick (5 processes)   mean   {:8.1} µs   {:8.0} ticks/s   ({} ticks, {})",
         tick_s * 1e6,
         1.0 / tick_s,
-        a.ticks
+        a.ticks,
+        loopback_name(a.loopback)
     );
     println!("  hops per tick              {hops}");
     println!("  tick ÷ (hops × hop)        {ratio:8.2}   (target ≤ 1.5)");
@@ -240,6 +260,10 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
             "payload_bytes": envelope_bytes,
             "hop_one_way_median_us": hop_med * 1e6,
             "hop_one_way_p99_us": hop_p99 * 1e6,
+            "loopback": a.loopback.as_arg(),
+            "other_loopback": other.as_arg(),
+            "other_hop_one_way_median_us": other_med * 1e6,
+            "other_hop_one_way_p99_us": other_p99 * 1e6,
             "chain_tick_us": tick_s * 1e6,
             "chain_ticks_per_s": 1.0 / tick_s,
             "hops_per_tick": hops,
@@ -248,6 +272,22 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
         std::fs::write(path, serde_json::to_string_pretty(&j)?)?;
     }
     Ok(0)
+}
+
+/// The other `--loopback`: the bench measures the hop over both.
+fn other_loopback(l: Loopback) -> Loopback {
+    match l {
+        Loopback::Unix => Loopback::Tcp,
+        Loopback::Tcp => Loopback::Unix,
+    }
+}
+
+/// How the table names a loopback link.
+fn loopback_name(l: Loopback) -> &'static str {
+    match l {
+        Loopback::Unix => "Unix socket",
+        Loopback::Tcp => "TCP loopback",
+    }
 }
 
 fn num_cpus() -> usize {
@@ -464,12 +504,15 @@ fn floe_run(
     out: &std::path::Path,
     rss_dir: Option<&std::path::Path>,
     recorder: bool,
+    loopback: Loopback,
 ) -> anyhow::Result<MissionRun> {
     let exe = std::env::current_exe().context("locating the floe binary")?;
     let mut cmd = std::process::Command::new(exe);
     cmd.arg("run")
         .arg(scenario)
         .arg("--quiet")
+        .arg("--loopback")
+        .arg(loopback.as_arg())
         .arg("--out")
         .arg(out);
     if in_process {
@@ -584,6 +627,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
             &out.join(format!("{stem}-zenoh")),
             with_bare.then_some(rss_dir.as_path()),
             true,
+            a.loopback,
         )?;
         if with_bare {
             eprintln!("floe bench: floe run {stem} --no-recorder (distributed)");
@@ -593,6 +637,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
                 &bare_dir("zenoh"),
                 None,
                 false,
+                a.loopback,
             )?);
         }
         let inproc = floe_run(
@@ -601,6 +646,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
             &out.join(format!("{stem}-inproc")),
             None,
             true,
+            a.loopback,
         )?;
         if with_bare {
             eprintln!("floe bench: floe run {stem} --no-recorder (in-process)");
@@ -610,6 +656,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
                 &bare_dir("inproc"),
                 None,
                 false,
+                a.loopback,
             )?);
         }
         missions.push((stem, dist, inproc));
@@ -634,7 +681,14 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
             let dir = |tag: &str| out.join(format!("recorder-pair-{how}-{tag}"));
             let run = |with: bool| {
                 let tag = if with { "with" } else { "without" };
-                floe_run(&scen("uhi-general"), in_process, &dir(tag), None, with)
+                floe_run(
+                    &scen("uhi-general"),
+                    in_process,
+                    &dir(tag),
+                    None,
+                    with,
+                    a.loopback,
+                )
             };
             let pair = if i % 2 == 1 {
                 let b = run(false)?;
@@ -656,7 +710,9 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     // 2. The bus floor with the mission's sample size.
     let payload = general.mean_bytes.round() as usize + 64;
     eprintln!("floe bench: raw Zenoh hop ({payload} B)");
-    let (hop_med, hop_p99) = ping_pong(a.pings, payload)?;
+    let (hop_med, hop_p99) = ping_pong(a.pings, payload, a.loopback)?;
+    let other = other_loopback(a.loopback);
+    let (other_med, other_p99) = ping_pong(a.pings, payload, other)?;
     let hops = crate::services::roster(vec![]).critical_hops();
 
     // 4. Sweep scaling.
@@ -734,9 +790,18 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
         ));
     }
     line(format!(
-        "| raw Zenoh one-way hop, {payload} B, two processes | median {:.1} µs, p99 {:.1} µs | — | — |",
+        "| raw Zenoh one-way hop, {payload} B, two processes, {} (the runs' links) | median {:.1} µs, p99 {:.1} µs | — | — |",
+        loopback_name(a.loopback),
         hop_med * 1e6,
         hop_p99 * 1e6
+    ));
+    line(format!(
+        "| the same hop over {} (`--loopback {}`) | median {:.1} µs, p99 {:.1} µs ({:.2} × the runs') | — | — |",
+        loopback_name(other),
+        other.as_arg(),
+        other_med * 1e6,
+        other_p99 * 1e6,
+        other_med / hop_med.max(1e-12)
     ));
     let mut ratios = vec![];
     for (stem, dist, _) in &missions {
@@ -845,6 +910,8 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
         "bus": {
             "payload_bytes": payload, "hop_one_way_median_us": hop_med * 1e6,
             "hop_one_way_p99_us": hop_p99 * 1e6, "hops_per_tick": hops,
+            "loopback": a.loopback.as_arg(), "other_loopback": other.as_arg(),
+            "other_hop_one_way_median_us": other_med * 1e6, "other_hop_one_way_p99_us": other_p99 * 1e6,
             "per_tick": ratios.iter().map(|(s, t, r)| serde_json::json!({
                 "scenario": s, "tick_us": t * 1e6, "ratio_to_floor": r })).collect::<Vec<_>>(),
         },

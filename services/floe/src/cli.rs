@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use crate::launch::Fault;
 
@@ -76,12 +76,37 @@ pub struct BusArgs {
     /// Zenoh endpoint(s) to listen on.
     #[arg(long)]
     pub listen: Vec<String>,
+    /// How the processes of a local run reach each other when neither `--listen` nor
+    /// `--zenoh-config` is given: Unix-domain sockets in a private directory of the run
+    /// (`unix`, shorter hops) or TCP on 127.0.0.1 (`tcp`).
+    #[arg(long, value_enum, default_value_t = Loopback::Unix)]
+    pub loopback: Loopback,
     /// Join timeout [s]: how long to wait for every participant before tick 0.
     #[arg(long, default_value_t = 15.0)]
     pub join_timeout: f64,
     /// Tick timeout [s]: how long one tick may take before the run fails.
     #[arg(long, default_value_t = 3.0)]
     pub tick_timeout: f64,
+}
+
+/// The links between the processes of a local run (see [`BusArgs::loopback`]).
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Loopback {
+    /// Zenoh's `unixsock-stream` transport: a socket per process in a directory of mode 0700.
+    #[default]
+    Unix,
+    /// Zenoh's TCP transport on 127.0.0.1, an ephemeral port per process.
+    Tcp,
+}
+
+impl Loopback {
+    /// The value as `--loopback` spells it.
+    pub fn as_arg(self) -> &'static str {
+        match self {
+            Loopback::Unix => "unix",
+            Loopback::Tcp => "tcp",
+        }
+    }
 }
 
 impl BusArgs {
@@ -185,6 +210,10 @@ pub struct BenchArgs {
     /// Write the table as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// The links of the distributed runs and the chain (see `floe run --loopback`); the raw
+    /// hop is measured over both, the ratios are against this one.
+    #[arg(long, value_enum, default_value_t = Loopback::Unix)]
+    pub loopback: Loopback,
     /// Internal: run as the echo side of the ping-pong.
     #[arg(long, hide = true)]
     pub echo: Option<String>,

@@ -52,22 +52,110 @@ pub fn free_port() -> std::io::Result<u16> {
 /// How many free ports [`open_clock_session`] tries before it gives up.
 pub const BIND_ATTEMPTS: usize = 8;
 
+/// The longest Unix socket path floe makes (`sun_path` holds 108 bytes with its NUL; Zenoh's
+/// listener adds nothing to the path itself, and its `.lock` file is not a socket).
+const MAX_SOCKET_PATH: usize = 100;
+
+/// The private directory of a local run's Unix sockets: one socket per process
+/// (`<dir>/<name>.sock`), mode 0700 so that no other user can connect, removed with
+/// everything in it when dropped (after the run's processes are reaped). It lives under the
+/// system's temporary directory, or `/tmp` when that path is too long for a socket.
+#[derive(Debug)]
+pub struct SocketDir {
+    path: std::path::PathBuf,
+}
+
+impl SocketDir {
+    /// Creates a fresh directory `floe-<pid>-<n>` (never one that exists).
+    pub fn create() -> std::io::Result<SocketDir> {
+        use std::os::unix::fs::DirBuilderExt;
+        use std::sync::atomic::{AtomicU32, Ordering};
+        static NEXT: AtomicU32 = AtomicU32::new(0);
+        let mut base = std::env::temp_dir();
+        // `<base>/floe-<pid>-<n>/<longest name>.sock` must fit in a socket address.
+        if base.as_os_str().len() + 48 > MAX_SOCKET_PATH {
+            base = std::path::PathBuf::from("/tmp");
+        }
+        loop {
+            let n = NEXT.fetch_add(1, Ordering::Relaxed);
+            let path = base.join(format!("floe-{}-{n}", std::process::id()));
+            match std::fs::DirBuilder::new().mode(0o700).create(&path) {
+                Ok(()) => return Ok(SocketDir { path }),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                Err(e) => {
+                    return Err(std::io::Error::new(
+                        e.kind(),
+                        format!(
+                            "creating the run's socket directory {}: {e}",
+                            path.display()
+                        ),
+                    ))
+                }
+            }
+        }
+    }
+
+    /// The directory.
+    #[cfg(test)]
+    pub fn path(&self) -> &std::path::Path {
+        &self.path
+    }
+
+    /// The Zenoh endpoint process `name` listens on.
+    pub fn endpoint(&self, name: &str) -> String {
+        format!("unixsock-stream/{}/{name}.sock", self.path.display())
+    }
+
+    /// `--listen <endpoint>` for process `name`, or nothing without a socket directory (the
+    /// process then listens where its defaults or its Zenoh config say).
+    pub fn listen_args(dir: Option<&SocketDir>, name: &str) -> Vec<String> {
+        match dir {
+            Some(d) => vec!["--listen".into(), d.endpoint(name)],
+            None => vec![],
+        }
+    }
+}
+
+impl Drop for SocketDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.path);
+    }
+}
+
 /// Opens the clock's Zenoh session, before any participant is started, so that the endpoint
 /// the participants are told to connect to is already bound.
 ///
-/// With neither a listen endpoint nor a Zenoh config given, the clock listens on a free
-/// loopback port. A free port can only be found by binding and releasing it, so another
-/// process (a concurrent run, a test) may take it before the session binds it; the session
-/// then fails to open and a fresh port is tried, up to [`BIND_ATTEMPTS`] times. On return
-/// `bus.listen` names the endpoint the session listens on.
+/// With neither a listen endpoint nor a Zenoh config given, the clock listens on a Unix
+/// socket in a fresh [`SocketDir`] (returned: the participants listen there too, and it must
+/// outlive them), or with `--loopback tcp` on a free loopback port. A free port can only be
+/// found by binding and releasing it, so another process (a concurrent run, a test) may take
+/// it before the session binds it; the session then fails to open and a fresh port is tried,
+/// up to [`BIND_ATTEMPTS`] times. On return `bus.listen` names the endpoint the session
+/// listens on.
 pub fn open_clock_session(
     bus: &mut crate::cli::BusArgs,
     session: &str,
-) -> Result<zenoh::Session, BusError> {
-    open_clock_session_with(bus, session, free_port)
+) -> Result<(zenoh::Session, Option<SocketDir>), BusError> {
+    if bus.zenoh_config.is_none()
+        && bus.listen.is_empty()
+        && bus.loopback == crate::cli::Loopback::Unix
+    {
+        let dir = SocketDir::create().map_err(|e| BusError::Zenoh(e.to_string()))?;
+        bus.listen = vec![dir.endpoint(floe_bus::CLOCK)];
+        return match floe_bus::open_session(&bus.options(session)) {
+            Ok(z) => Ok((z, Some(dir))),
+            Err(e) => {
+                let e = format!("the clock could not listen on {}: {e}", bus.listen[0]);
+                bus.listen.clear();
+                Err(BusError::Zenoh(e))
+            }
+        };
+    }
+    open_clock_session_with(bus, session, free_port).map(|z| (z, None))
 }
 
-/// [`open_clock_session`] with the port picker given (the tests hand it a taken port).
+/// [`open_clock_session`] over TCP, with the port picker given (the tests hand it a taken
+/// port).
 fn open_clock_session_with(
     bus: &mut crate::cli::BusArgs,
     session: &str,
@@ -289,6 +377,7 @@ mod tests {
             zenoh_config: None,
             connect: vec![],
             listen: vec![],
+            loopback: crate::cli::Loopback::Tcp,
             join_timeout: 1.0,
             tick_timeout: 1.0,
         }
@@ -328,6 +417,45 @@ mod tests {
         assert!(e.contains(&format!("{BIND_ATTEMPTS} attempts")), "{e}");
         assert!(e.contains(&format!("tcp/127.0.0.1:{taken_port}")), "{e}");
         assert!(b.listen.is_empty());
+    }
+
+    /// The default local run: the clock listens on a Unix socket in a private directory,
+    /// which goes when the run drops it.
+    #[test]
+    fn a_local_clock_listens_on_a_unix_socket_in_a_private_directory() {
+        use std::os::unix::fs::{FileTypeExt, PermissionsExt};
+        let mut b = bus();
+        b.loopback = crate::cli::Loopback::Unix;
+        let (z, dir) = open_clock_session(&mut b, "launchtest").expect("opens");
+        let dir = dir.expect("a socket directory");
+        let sock = dir.path().join("clock.sock");
+        assert_eq!(
+            b.listen,
+            vec![format!("unixsock-stream/{}", sock.display())]
+        );
+        assert!(sock.as_os_str().len() < MAX_SOCKET_PATH);
+        let mode = std::fs::metadata(dir.path()).unwrap().permissions().mode();
+        assert_eq!(mode & 0o777, 0o700, "only the user's processes may connect");
+        assert!(std::fs::metadata(&sock).unwrap().file_type().is_socket());
+        assert_eq!(
+            SocketDir::listen_args(Some(&dir), "plant"),
+            vec![
+                "--listen".to_string(),
+                format!("unixsock-stream/{}/plant.sock", dir.path().display())
+            ]
+        );
+        let path = dir.path().to_path_buf();
+        drop(z);
+        drop(dir);
+        assert!(!path.exists(), "{} is removed with the run", path.display());
+    }
+
+    /// Two directories of one process are never the same one.
+    #[test]
+    fn socket_directories_are_fresh() {
+        let a = SocketDir::create().unwrap();
+        let b = SocketDir::create().unwrap();
+        assert_ne!(a.path(), b.path());
     }
 
     /// An endpoint the user names is bound as given, without retries.

@@ -14,7 +14,7 @@ use floe_bus::{ClockConfig, Participant, TickSamples, TickSink};
 use floe_schemas::{decode, ControlOutput, MissionStatus, PlantTruth, SensorFrame, StateEstimate};
 
 use crate::cli::{new_session_id, BusArgs};
-use crate::launch::{open_clock_session, spawn_command, spawn_floe, Children, Fault};
+use crate::launch::{open_clock_session, spawn_command, spawn_floe, Children, Fault, SocketDir};
 use crate::scenario::Scenario;
 use crate::services::{self, ViewerArgs, SERVICES};
 
@@ -805,7 +805,7 @@ fn run_inner(a: RunArgs) -> Result<i32> {
         // A session that does not open fails the run before tick 0, with its report.
         match open_clock_session(&mut bus, &session) {
             Err(e) => Err((e, floe_bus::empty_summary(&cfg))),
-            Ok(clock_session) => {
+            Ok((clock_session, sockets)) => {
                 let mut procs = Vec::new();
                 for name in SERVICES {
                     let o = s.participants.get(name).cloned().unwrap_or_default();
@@ -824,6 +824,7 @@ fn run_inner(a: RunArgs) -> Result<i32> {
                         for c in &bus.listen {
                             args.extend(["--connect".into(), c.clone()]);
                         }
+                        args.extend(SocketDir::listen_args(sockets.as_ref(), name));
                     }
                     let proc = match &o.command {
                         Some(cmd) => {
@@ -872,6 +873,7 @@ fn run_inner(a: RunArgs) -> Result<i32> {
                         for c in &bus.listen {
                             full.extend(["--connect".into(), c.clone()]);
                         }
+                        full.extend(SocketDir::listen_args(sockets.as_ref(), services::RECORDER));
                     }
                     if let Some(v) = &a.viewer.viewer {
                         full.extend(["--viewer".into(), v.clone()]);

@@ -8,7 +8,7 @@ use floe_bus::testkit::{chain_name, chain_roster, ChainParticipant, CHAIN_LEN};
 use floe_bus::{ClockConfig, NullSink, Participant};
 
 use crate::cli::{new_session_id, BusArgs, ChainArgs};
-use crate::launch::{open_clock_session, spawn_floe, Children};
+use crate::launch::{open_clock_session, spawn_floe, Children, SocketDir};
 
 /// Base step of the chain: 40 ms, as the thesis runs.
 const DT_NS: u64 = 40_000_000;
@@ -46,7 +46,7 @@ fn run_chain_result(a: &ChainArgs) -> anyhow::Result<ChainResult> {
         "zenoh" => {
             let session = a.bus.session.clone().unwrap_or_else(new_session_id);
             let mut bus = a.bus.clone();
-            let clock_session = open_clock_session(&mut bus, &session)?;
+            let (clock_session, sockets) = open_clock_session(&mut bus, &session)?;
             let mut child_bus = bus.clone();
             child_bus.listen.clear();
             if child_bus.zenoh_config.is_none() {
@@ -79,6 +79,7 @@ fn run_chain_result(a: &ChainArgs) -> anyhow::Result<ChainResult> {
                 for c in &child_bus.connect {
                     args.extend(["--connect".into(), c.clone()]);
                 }
+                args.extend(SocketDir::listen_args(sockets.as_ref(), &name));
                 if let Some(z) = &child_bus.zenoh_config {
                     args.extend(["--zenoh-config".into(), z.display().to_string()]);
                 }

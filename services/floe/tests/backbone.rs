@@ -82,7 +82,8 @@ fn same_digest_in_process_and_over_zenoh_three_times() {
         "--seed",
         "11",
     ]));
-    for i in 0..3 {
+    // Twice over the default Unix sockets, once over TCP on the loopback.
+    for (i, loopback) in ["unix", "unix", "tcp"].into_iter().enumerate() {
         let z = digest(&chain(&[
             "--transport",
             "zenoh",
@@ -90,10 +91,12 @@ fn same_digest_in_process_and_over_zenoh_three_times() {
             "1500",
             "--seed",
             "11",
+            "--loopback",
+            loopback,
         ]));
         assert_eq!(
             z, reference,
-            "zenoh run {i} differs from the in-process run"
+            "zenoh run {i} (--loopback {loopback}) differs from the in-process run"
         );
     }
     // Another seed gives another digest (the digest is not constant).
@@ -128,22 +131,35 @@ fn multi_rate_roster_is_deterministic_across_transports() {
     assert_eq!(a, b);
 }
 
-/// SIGKILL: the participant's liveliness token vanishes with its TCP link, so the run must end
-/// well within the 2 s bound, naming it and the tick.
+/// SIGKILL: the participant's liveliness token vanishes with its links (the kernel closes its
+/// sockets), so the run must end well within the 2 s bound, naming it and the tick; over the
+/// default Unix sockets and over TCP.
 #[test]
 fn killed_participant_ends_the_run_within_two_seconds() {
     let _g = ZENOH.lock().unwrap_or_else(|e| e.into_inner());
-    let r = chain(&["--ticks", "100000", "--kill", "chain2@300"]);
-    assert_eq!(r.code, 1, "{}", r.stderr);
-    let line = failure_line(&r);
-    assert!(line.contains("`chain2`"), "{line}");
-    assert!(line.contains("at tick"), "{line}");
-    assert!(
-        line.contains("lost liveliness") || line.contains("exited"),
-        "{line}"
-    );
-    let d = detection_s(&r);
-    assert!(d < 2.0, "detected after {d} s (bound 2 s)");
+    for loopback in ["unix", "tcp"] {
+        let r = chain(&[
+            "--ticks",
+            "100000",
+            "--kill",
+            "chain2@300",
+            "--loopback",
+            loopback,
+        ]);
+        assert_eq!(r.code, 1, "--loopback {loopback}: {}", r.stderr);
+        let line = failure_line(&r);
+        assert!(line.contains("`chain2`"), "{line}");
+        assert!(line.contains("at tick"), "{line}");
+        assert!(
+            line.contains("lost liveliness") || line.contains("exited"),
+            "{line}"
+        );
+        let d = detection_s(&r);
+        assert!(
+            d < 2.0,
+            "--loopback {loopback}: detected after {d} s (bound 2 s)"
+        );
+    }
 }
 
 /// SIGSTOP: the process keeps its links, so only the tick timeout can catch it: the run ends

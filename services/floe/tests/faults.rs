@@ -437,6 +437,23 @@ fn sockets_of(pids: &[u32]) -> Vec<(String, String, String, String)> {
             }
         }
     }
+    // Num RefCount Protocol Flags Type St Inode [Path]: a listening socket has
+    // __SO_ACCEPTCON (0x10000) in its flags; reported as ("unix", path, "", "0A" | St).
+    if let Ok(text) = std::fs::read_to_string("/proc/net/unix") {
+        for l in text.lines().skip(1) {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            if w.len() > 6 && inodes.contains(w[6]) {
+                let flags = u32::from_str_radix(w[3], 16).unwrap_or(0);
+                let st = if flags & 0x10000 != 0 { "0A" } else { w[5] };
+                out.push((
+                    "unix".to_string(),
+                    w.get(7).unwrap_or(&"").to_string(),
+                    String::new(),
+                    st.to_string(),
+                ));
+            }
+        }
+    }
     out
 }
 
@@ -475,22 +492,14 @@ fn children_of(pid: u32) -> Vec<u32> {
     out
 }
 
-/// A default run (no Zenoh config) listens on the loopback only and opens no UDP socket:
-/// inspected on the seven live processes (the clock, the five services and the recorder) while
-/// the run is held by a frozen plant.
-#[test]
-fn a_default_run_listens_on_the_loopback_only_and_does_not_scout() {
-    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let base = scratch("loopback");
+/// The sockets of the seven live processes of a run (the clock, the five services and the
+/// recorder), seen while the run is held by a frozen plant, and the run's end.
+fn sockets_of_a_held_run(tag: &str, extra: &[&str]) -> Vec<(String, String, String, String)> {
+    let base = scratch(tag);
     let scenario = short_scenario(&base);
-    let child = spawn(
-        &run_args(
-            &scenario,
-            &base,
-            &["--stop", "plant@300", "--tick-timeout", "5"],
-        ),
-        &base,
-    );
+    let mut args = vec!["--stop", "plant@300", "--tick-timeout", "5"];
+    args.extend_from_slice(extra);
+    let child = spawn(&run_args(&scenario, &base, &args), &base);
     let pid = child.id();
     let t0 = Instant::now();
     let mut seen = Vec::new();
@@ -509,12 +518,83 @@ fn a_default_run_listens_on_the_loopback_only_and_does_not_scout() {
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    let r = finish(child, &base, "loopback run");
+    let r = finish(child, &base, &format!("{tag} run"));
     assert_eq!(
         procs, 7,
         "did not see the clock, the five services and the recorder: {}",
         r.stderr
     );
+    assert_eq!(r.code, 1, "the frozen plant must end the run: {}", r.stderr);
+    let _ = std::fs::remove_dir_all(&base);
+    seen
+}
+
+/// A default run (no Zenoh config) links its processes by Unix sockets in one private
+/// directory, a socket per process, and opens no TCP or UDP socket at all (so no multicast
+/// scouting); the directory is gone when the run ends.
+#[test]
+fn a_default_run_links_its_processes_by_unix_sockets_only() {
+    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let seen = sockets_of_a_held_run("unixlinks", &[]);
+    let inet: Vec<_> = seen.iter().filter(|(p, ..)| p != "unix").collect();
+    assert!(inet.is_empty(), "a default run opened {inet:?}");
+    let listening: BTreeSet<&str> = seen
+        .iter()
+        .filter(|(_, _, _, st)| st == "0A")
+        .map(|(_, path, _, _)| path.as_str())
+        .collect();
+    let dirs: BTreeSet<_> = listening
+        .iter()
+        .map(|p| std::path::Path::new(p).parent().unwrap().to_path_buf())
+        .collect();
+    assert_eq!(dirs.len(), 1, "one socket directory per run: {listening:?}");
+    let dir = dirs.into_iter().next().unwrap();
+    let names: BTreeSet<String> = listening
+        .iter()
+        .map(|p| {
+            std::path::Path::new(p)
+                .file_name()
+                .unwrap()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect();
+    let expected: BTreeSet<String> = [
+        "clock",
+        "plant",
+        "sensors",
+        "estimator",
+        "controller",
+        "supervisor",
+        "recorder",
+    ]
+    .iter()
+    .map(|n| format!("{n}.sock"))
+    .collect();
+    assert_eq!(names, expected, "a listening socket per process");
+    assert!(
+        dir.file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with("floe-"),
+        "{}",
+        dir.display()
+    );
+    for (_, path, _, _) in &seen {
+        assert!(
+            path.is_empty() || std::path::Path::new(path).starts_with(&dir),
+            "a socket {path} outside the run's directory {}",
+            dir.display()
+        );
+    }
+    assert!(!dir.exists(), "{} outlived the run", dir.display());
+}
+
+/// With `--loopback tcp` a run listens on the loopback only and opens no UDP socket.
+#[test]
+fn a_tcp_run_listens_on_the_loopback_only_and_does_not_scout() {
+    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let seen = sockets_of_a_held_run("loopback", &["--loopback", "tcp"]);
     let listening: Vec<_> = seen
         .iter()
         .filter(|(p, _, _, st)| p.starts_with("tcp") && st == "0A")
@@ -523,7 +603,7 @@ fn a_default_run_listens_on_the_loopback_only_and_does_not_scout() {
         listening.len() >= 6,
         "expected a listening socket per process: {seen:?}"
     );
-    for (proto, local, remote, st) in &seen {
+    for (proto, local, remote, st) in seen.iter().filter(|(p, ..)| p != "unix") {
         assert!(
             proto.starts_with("tcp"),
             "a {proto} socket {local} (multicast scouting must be off)"
@@ -536,8 +616,6 @@ fn a_default_run_listens_on_the_loopback_only_and_does_not_scout() {
             assert!(loopback(remote), "{proto} link to {remote} is not loopback");
         }
     }
-    assert_eq!(r.code, 1, "the frozen plant must end the run: {}", r.stderr);
-    let _ = std::fs::remove_dir_all(&base);
 }
 
 /// Two runs at once on one Zenoh network (the second connects to the first's endpoint, while
