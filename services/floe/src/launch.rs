@@ -7,6 +7,7 @@
 
 use std::os::unix::process::CommandExt;
 use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicI32, Ordering};
 use std::time::{Duration, Instant};
 
 use floe_bus::{BusError, Watchdog};
@@ -34,6 +35,49 @@ impl std::str::FromStr for Fault {
             tick,
             kill: true,
         })
+    }
+}
+
+/// The signal that asked a distributed run to stop (0: none yet), set by the handler
+/// [`catch_interrupts`] installs.
+static INTERRUPT: AtomicI32 = AtomicI32::new(0);
+
+extern "C" fn on_interrupt(sig: libc::c_int) {
+    // Only async-signal-safe work here: a store, and `_exit` on a second signal.
+    if INTERRUPT.swap(sig, Ordering::SeqCst) != 0 {
+        // SAFETY: `_exit` is async-signal-safe; the user asked twice.
+        unsafe { libc::_exit(128 + sig) };
+    }
+}
+
+/// Makes SIGINT (Ctrl-C) and SIGTERM end a distributed run like a failure instead of killing
+/// the clock's process: the [`Children`] watchdog reports it at its next check (50 ms), the
+/// clock sends the `Failed` grant, the services and the recorder exit and finish their files,
+/// and the run directory gets its report, `bus.log` and time series of every completed tick;
+/// the socket directory is removed. A second signal exits at once. Call it once the clock's
+/// session is open.
+pub fn catch_interrupts() {
+    let handler = on_interrupt as extern "C" fn(libc::c_int) as libc::sighandler_t;
+    // SAFETY: the handler only touches an atomic and calls `_exit`.
+    unsafe {
+        libc::signal(libc::SIGINT, handler);
+        libc::signal(libc::SIGTERM, handler);
+    }
+}
+
+/// The signal that interrupted the run, if one did (see [`catch_interrupts`]).
+pub fn interrupted() -> Option<i32> {
+    match INTERRUPT.load(Ordering::SeqCst) {
+        0 => None,
+        sig => Some(sig),
+    }
+}
+
+fn signal_name(sig: i32) -> String {
+    match sig {
+        libc::SIGINT => "SIGINT".into(),
+        libc::SIGTERM => "SIGTERM".into(),
+        other => format!("signal {other}"),
     }
 }
 
@@ -69,7 +113,7 @@ impl SocketDir {
     /// Creates a fresh directory `floe-<pid>-<n>` (never one that exists).
     pub fn create() -> std::io::Result<SocketDir> {
         use std::os::unix::fs::DirBuilderExt;
-        use std::sync::atomic::{AtomicU32, Ordering};
+        use std::sync::atomic::AtomicU32;
         static NEXT: AtomicU32 = AtomicU32::new(0);
         let mut base = std::env::temp_dir();
         // `<base>/floe-<pid>-<n>/<longest name>.sock` must fit in a socket address.
@@ -337,6 +381,12 @@ impl Drop for Children {
 
 impl Watchdog for Children {
     fn check(&mut self, tick: u64) -> Option<BusError> {
+        if let Some(sig) = interrupted() {
+            return Some(BusError::ClockFailed(format!(
+                "interrupted by {} at tick {tick}",
+                signal_name(sig)
+            )));
+        }
         if let Some(inj) = &mut self.injector {
             inj.at(tick);
         }

@@ -806,6 +806,7 @@ fn run_inner(a: RunArgs) -> Result<i32> {
         match open_clock_session(&mut bus, &session) {
             Err(e) => Err((e, floe_bus::empty_summary(&cfg))),
             Ok((clock_session, sockets)) => {
+                crate::launch::catch_interrupts();
                 let mut procs = Vec::new();
                 for name in SERVICES {
                     let o = s.participants.get(name).cloned().unwrap_or_default();
@@ -1035,7 +1036,8 @@ fn run_inner(a: RunArgs) -> Result<i32> {
     }
     if outcome != "completed" {
         eprintln!("floe: {outcome}");
-        return Ok(1);
+        // The shell's convention for a process ended by a signal.
+        return Ok(crate::launch::interrupted().map_or(1, |sig| 128 + sig));
     }
     Ok(0)
 }

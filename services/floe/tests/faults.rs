@@ -618,6 +618,88 @@ fn a_tcp_run_listens_on_the_loopback_only_and_does_not_scout() {
     }
 }
 
+/// Ctrl-C (SIGINT) on a distributed run ends it as a failure naming the signal and the tick,
+/// within a few seconds: the run directory keeps every completed tick (report, time series,
+/// events, bus.log) and a recording, no service outlives the run, and its socket directory
+/// (under the `TMPDIR` given) is gone. The exit status is the shell's 128 + 2.
+#[test]
+fn an_interrupted_run_keeps_what_it_recorded_and_leaves_nothing_behind() {
+    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let base = scratch("interrupt");
+    let tmp = base.join("tmp");
+    std::fs::create_dir_all(&tmp).unwrap();
+    let scenario = cut_scenario(&base, 240);
+    let socket_dirs = || -> Vec<PathBuf> {
+        std::fs::read_dir(&tmp)
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| {
+                p.file_name()
+                    .unwrap()
+                    .to_string_lossy()
+                    .starts_with("floe-")
+            })
+            .collect()
+    };
+    let child = Command::new(env!("CARGO_BIN_EXE_floe"))
+        .args(run_args(&scenario, &base, &[]))
+        .env("TMPDIR", &tmp)
+        .stdin(Stdio::null())
+        .stdout(std::fs::File::create(base.join("stdout.txt")).unwrap())
+        .stderr(std::fs::File::create(base.join("stderr.txt")).unwrap())
+        .spawn()
+        .expect("floe starts");
+    let pid = child.id();
+    let t0 = Instant::now();
+    let mut kids = Vec::new();
+    while t0.elapsed() < Duration::from_secs(30) {
+        kids = children_of(pid);
+        let rows = std::fs::read_to_string(base.join("run/timeseries.csv"))
+            .map(|t| t.lines().count())
+            .unwrap_or(0);
+        if kids.len() == 6 && rows > 500 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(kids.len(), 6, "the five services and the recorder");
+    assert_eq!(socket_dirs().len(), 1, "the run's socket directory");
+    let status = Command::new("kill")
+        .arg("-INT")
+        .arg(pid.to_string())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let t = Instant::now();
+    let r = finish(child, &base, "interrupted run");
+    let took = t.elapsed().as_secs_f64();
+    assert_eq!(r.code, 130, "{}", r.stderr);
+    assert!(took < 10.0, "the interrupted run took {took:.1} s to end");
+    let report = r.report();
+    let ticks = report["ticks"].as_u64().unwrap();
+    let error = report["error"].as_str().unwrap_or_default();
+    assert!(
+        error.contains(&format!("interrupted by SIGINT at tick {ticks}")),
+        "{error}"
+    );
+    assert!(ticks > 400 && ticks < 6001, "{ticks} ticks");
+    check_run_dir(&r.dir, ticks);
+    let rrd = std::fs::metadata(r.dir.join("recording.rrd")).map(|m| m.len());
+    assert!(
+        rrd.as_ref().is_ok_and(|n| *n > 0),
+        "the recording is kept: {rrd:?}"
+    );
+    for k in kids {
+        assert!(
+            !Path::new(&format!("/proc/{k}")).exists(),
+            "service process {k} outlived the run"
+        );
+    }
+    assert!(socket_dirs().is_empty(), "{:?} left behind", socket_dirs());
+    let _ = std::fs::remove_dir_all(&base);
+}
+
 /// Two runs at once on one Zenoh network (the second connects to the first's endpoint, while
 /// the first, four times as long, is running): each keeps the digest of its own clean
 /// in-process run.
