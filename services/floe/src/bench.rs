@@ -172,6 +172,15 @@ fn ping_pong(pings: u64, payload: usize, loopback: Loopback) -> anyhow::Result<(
     Ok((med, p99))
 }
 
+/// The hop over the runs' links first, then over the other one: (the other link, the runs'
+/// hop, the other hop), each as [`ping_pong`] gives it. Ratios are against the runs' hop.
+type BothHops = (Loopback, (f64, f64), (f64, f64));
+fn ping_pong_both(pings: u64, payload: usize, runs: Loopback) -> anyhow::Result<BothHops> {
+    let hop = ping_pong(pings, payload, runs)?;
+    let other = runs.other();
+    Ok((other, hop, ping_pong(pings, payload, other)?))
+}
+
 pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
     if let Some(session) = &a.echo {
         let connect = a
@@ -199,10 +208,8 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
         let payload = floe_schemas::encode(&v)?;
         payload.len() + 64
     };
-    // Both links, the run's first; the ratio is against the run's.
-    let (hop_med, hop_p99) = ping_pong(a.pings, envelope_bytes, a.loopback)?;
-    let other = other_loopback(a.loopback);
-    let (other_med, other_p99) = ping_pong(a.pings, envelope_bytes, other)?;
+    let (other, (hop_med, hop_p99), (other_med, other_p99)) =
+        ping_pong_both(a.pings, envelope_bytes, a.loopback)?;
     let chain = ChainArgs {
         transport: "zenoh".into(),
         ticks: a.ticks,
@@ -237,11 +244,11 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
         hop_med * 1e6,
         hop_p99 * 1e6,
         a.pings,
-        loopback_name(a.loopback)
+        a.loopback.describe()
     );
     println!(
         "    the same over {:<13} median {:8.1} µs   p99 {:8.1} µs   ({:.2} × the run's)",
-        loopback_name(other),
+        other.describe(),
         other_med * 1e6,
         other_p99 * 1e6,
         other_med / hop_med.max(1e-12)
@@ -251,7 +258,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
         tick_s * 1e6,
         1.0 / tick_s,
         a.ticks,
-        loopback_name(a.loopback)
+        a.loopback.describe()
     );
     println!("  hops per tick              {hops}");
     println!("  tick ÷ (hops × hop)        {ratio:8.2}   (target ≤ 1.5)");
@@ -272,22 +279,6 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
         std::fs::write(path, serde_json::to_string_pretty(&j)?)?;
     }
     Ok(0)
-}
-
-/// The other `--loopback`: the bench measures the hop over both.
-fn other_loopback(l: Loopback) -> Loopback {
-    match l {
-        Loopback::Unix => Loopback::Tcp,
-        Loopback::Tcp => Loopback::Unix,
-    }
-}
-
-/// How the table names a loopback link.
-fn loopback_name(l: Loopback) -> &'static str {
-    match l {
-        Loopback::Unix => "Unix socket",
-        Loopback::Tcp => "TCP loopback",
-    }
 }
 
 fn num_cpus() -> usize {
@@ -710,9 +701,8 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     // 2. The bus floor with the mission's sample size.
     let payload = general.mean_bytes.round() as usize + 64;
     eprintln!("floe bench: raw Zenoh hop ({payload} B)");
-    let (hop_med, hop_p99) = ping_pong(a.pings, payload, a.loopback)?;
-    let other = other_loopback(a.loopback);
-    let (other_med, other_p99) = ping_pong(a.pings, payload, other)?;
+    let (other, (hop_med, hop_p99), (other_med, other_p99)) =
+        ping_pong_both(a.pings, payload, a.loopback)?;
     let hops = crate::services::roster(vec![]).critical_hops();
 
     // 4. Sweep scaling.
@@ -791,13 +781,13 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     }
     line(format!(
         "| raw Zenoh one-way hop, {payload} B, two processes, {} (the runs' links) | median {:.1} µs, p99 {:.1} µs | — | — |",
-        loopback_name(a.loopback),
+        a.loopback.describe(),
         hop_med * 1e6,
         hop_p99 * 1e6
     ));
     line(format!(
         "| the same hop over {} (`--loopback {}`) | median {:.1} µs, p99 {:.1} µs ({:.2} × the runs') | — | — |",
-        loopback_name(other),
+        other.describe(),
         other.as_arg(),
         other_med * 1e6,
         other_p99 * 1e6,

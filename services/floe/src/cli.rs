@@ -107,6 +107,22 @@ impl Loopback {
             Loopback::Tcp => "tcp",
         }
     }
+
+    /// How a table names the link.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Loopback::Unix => "Unix socket",
+            Loopback::Tcp => "TCP loopback",
+        }
+    }
+
+    /// The other one (`floe bench` measures the hop over both).
+    pub fn other(self) -> Loopback {
+        match self {
+            Loopback::Unix => Loopback::Tcp,
+            Loopback::Tcp => Loopback::Unix,
+        }
+    }
 }
 
 impl BusArgs {

@@ -492,6 +492,22 @@ fn children_of(pid: u32) -> Vec<u32> {
     out
 }
 
+/// The child processes of `floe run` `pid` once all six (five services and the recorder) run
+/// and the run's time series has more than `rows` lines; what there is after 30 s otherwise.
+fn running_services(pid: u32, base: &Path, rows: usize) -> Vec<u32> {
+    let t0 = Instant::now();
+    loop {
+        let kids = children_of(pid);
+        let lines = std::fs::read_to_string(base.join("run/timeseries.csv"))
+            .map(|t| t.lines().count())
+            .unwrap_or(0);
+        if (kids.len() == 6 && lines > rows) || t0.elapsed() > Duration::from_secs(30) {
+            return kids;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
 /// The sockets of the seven live processes of a run (the clock, the five services and the
 /// recorder), seen while the run is held by a frozen plant, and the run's end.
 fn sockets_of_a_held_run(tag: &str, extra: &[&str]) -> Vec<(String, String, String, String)> {
@@ -501,23 +517,10 @@ fn sockets_of_a_held_run(tag: &str, extra: &[&str]) -> Vec<(String, String, Stri
     args.extend_from_slice(extra);
     let child = spawn(&run_args(&scenario, &base, &args), &base);
     let pid = child.id();
-    let t0 = Instant::now();
-    let mut seen = Vec::new();
-    let mut procs = 0;
-    while t0.elapsed() < Duration::from_secs(30) {
-        let kids = children_of(pid);
-        let rows = std::fs::read_to_string(base.join("run/timeseries.csv"))
-            .map(|t| t.lines().count())
-            .unwrap_or(0);
-        if kids.len() == 6 && rows > 250 {
-            let mut all = kids.clone();
-            all.push(pid);
-            procs = all.len();
-            seen = sockets_of(&all);
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let mut all = running_services(pid, &base, 250);
+    all.push(pid);
+    let procs = all.len();
+    let seen = sockets_of(&all);
     let r = finish(child, &base, &format!("{tag} run"));
     assert_eq!(
         procs, 7,
@@ -651,18 +654,7 @@ fn an_interrupted_run_keeps_what_it_recorded_and_leaves_nothing_behind() {
         .spawn()
         .expect("floe starts");
     let pid = child.id();
-    let t0 = Instant::now();
-    let mut kids = Vec::new();
-    while t0.elapsed() < Duration::from_secs(30) {
-        kids = children_of(pid);
-        let rows = std::fs::read_to_string(base.join("run/timeseries.csv"))
-            .map(|t| t.lines().count())
-            .unwrap_or(0);
-        if kids.len() == 6 && rows > 500 {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    let kids = running_services(pid, &base, 500);
     assert_eq!(kids.len(), 6, "the five services and the recorder");
     assert_eq!(socket_dirs().len(), 1, "the run's socket directory");
     let status = Command::new("kill")
