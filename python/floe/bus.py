@@ -6,7 +6,11 @@ there is no ``--listen`` and the participant listens on an ephemeral TCP port).
 
 A session opens as the Rust side opens it (``open_session`` in ``services/bus/src/zenoh_bus.rs``):
 peer mode on the loopback with multicast scouting off and gossip on, unless a standard Zenoh
-JSON5 config file says otherwise. Zenoh callbacks only put events on a queue.
+JSON5 config file says otherwise. In a local run's mesh (``--mesh``, the default ``floe run``
+over Unix sockets) gossip is off, ``--connect`` names the clock and every process started
+before this one, and the links use Zenoh's low-latency transport (QoS off, no fragmentation:
+a sample may be at most :data:`MESH_MAX_SAMPLE_BYTES`). Zenoh callbacks only put events on a
+queue.
 """
 
 from __future__ import annotations
@@ -22,7 +26,30 @@ import zenoh
 from floe.errors import ZenohError
 from floe.lockstep import SAMPLE, TOKEN
 
-__all__ = ["BusOptions", "open_session", "participant_arguments", "options_from_args", "EventQueue"]
+__all__ = [
+    "BusOptions",
+    "open_session",
+    "participant_arguments",
+    "options_from_args",
+    "EventQueue",
+    "MESH_MAX_SAMPLE_BYTES",
+    "mesh_too_large",
+]
+
+#: The largest sample (its whole envelope) a participant may publish in a mesh
+#: (``MESH_MAX_SAMPLE_BYTES`` in ``services/bus/src/zenoh_bus.rs``; a test compares the two).
+MESH_MAX_SAMPLE_BYTES: int = 60_000
+
+
+def mesh_too_large(topic: str, size: int) -> str:
+    """Why a sample cannot go on a mesh, worded as ``mesh_too_large`` in ``zenoh_bus.rs``."""
+    from floe.codec import MAX_SAMPLE_BYTES
+
+    return (
+        f"its `{topic}` sample is {size} bytes, over the {MESH_MAX_SAMPLE_BYTES} bytes a local "
+        f"run's low-latency links carry (run with --loopback unix-batched or tcp for samples up "
+        f"to {MAX_SAMPLE_BYTES} bytes)"
+    )
 
 
 @dataclass
@@ -46,6 +73,9 @@ class BusOptions:
     #: doubling to 4000 ms); None keeps the default. An observer started before the run sets it
     #: low so that it is connected before tick 0.
     connect_retry_ms: int | None = None
+    #: Part of a local run's explicit mesh (``BusOptions::mesh`` in ``zenoh_bus.rs``): gossip
+    #: off, Zenoh's low-latency transport, a 20 ms connect retry. Ignored with `zenoh_config`.
+    mesh: bool = False
 
 
 def open_session(opts: BusOptions) -> zenoh.Session:
@@ -59,13 +89,19 @@ def open_session(opts: BusOptions) -> zenoh.Session:
             config = zenoh.Config()
             config.insert_json5("mode", json.dumps("peer"))
             config.insert_json5("scouting/multicast/enabled", "false")
-            config.insert_json5("scouting/gossip/enabled", "true")
+            config.insert_json5("scouting/gossip/enabled", "false" if opts.mesh else "true")
+            if opts.mesh:
+                config.insert_json5("transport/unicast/lowlatency", "true")
+                config.insert_json5("transport/unicast/qos/enabled", "false")
             listen = list(opts.listen) or ["tcp/127.0.0.1:0"]
             config.insert_json5("listen/endpoints", json.dumps(listen))
         if opts.connect:
             config.insert_json5("connect/endpoints", json.dumps(list(opts.connect)))
-        if opts.connect_retry_ms is not None:
-            init = int(opts.connect_retry_ms)
+        retry_ms = opts.connect_retry_ms
+        if retry_ms is None and opts.mesh and not opts.zenoh_config:
+            retry_ms = 20  # a socket of the mesh not bound yet (as the Rust side)
+        if retry_ms is not None:
+            init = int(retry_ms)
             retry = {"period_init_ms": init, "period_max_ms": max(init, 500), "period_increase_factor": 2}
             config.insert_json5("connect/retry", json.dumps(retry))
         return zenoh.open(config)
@@ -133,6 +169,7 @@ def participant_arguments(description: str | None = None) -> argparse.ArgumentPa
     p.add_argument("--listen", action="append", default=[], help="Zenoh endpoint to listen on")
     p.add_argument("--zenoh-config", default=None, help="a Zenoh JSON5 config file")
     p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    p.add_argument("--mesh", action="store_true", help="part of a local run's mesh (set by floe run)")
     return p
 
 
@@ -144,4 +181,5 @@ def options_from_args(args: argparse.Namespace) -> BusOptions:
         zenoh_config=args.zenoh_config,
         join_timeout_s=args.join_timeout,
         tick_timeout_s=args.tick_timeout,
+        mesh=bool(getattr(args, "mesh", False)),
     )

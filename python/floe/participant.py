@@ -40,8 +40,16 @@ from typing import Any, Callable, Sequence
 import zenoh
 
 from floe import codec
-from floe.bus import BusOptions, EventQueue, open_session, options_from_args, participant_arguments
-from floe.errors import BusError, ClockFailed, JoinTimeout, ZenohError
+from floe.bus import (
+    MESH_MAX_SAMPLE_BYTES,
+    BusOptions,
+    EventQueue,
+    mesh_too_large,
+    open_session,
+    options_from_args,
+    participant_arguments,
+)
+from floe.errors import BusError, ClockFailed, JoinTimeout, ParticipantFailed, ZenohError
 from floe.lockstep import SAMPLE, TOKEN, ParticipantEngine, ParticipantExit, Step
 from floe.roster import Roster, mission_roster
 from floe.scenario import Scenario, load_scenario
@@ -66,6 +74,9 @@ class Participant:
         if enc is None:
             enc = zenoh.Encoding.APPLICATION_OCTET_STREAM.with_schema(codec.encoding_schema(type_name))
             self._encodings[type_name] = enc
+        if self.options.mesh and not self.options.zenoh_config and len(data) > MESH_MAX_SAMPLE_BYTES:
+            tick = self.engine.stepping if self.engine.stepping is not None else self.engine.next_k
+            raise ParticipantFailed(self.name, tick, mesh_too_large(topic, len(data)))
         try:
             self._publishers[topic].put(data, encoding=enc)
         except zenoh.ZError as e:

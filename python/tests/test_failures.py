@@ -66,6 +66,28 @@ def test_garbage_from_a_participant_is_a_bad_sample_naming_it(floe, py_env, tmp_
     assert report["ticks"] <= FAULT_TICK
 
 
+def test_a_sample_too_large_for_the_mesh_is_refused_by_the_python_participant(floe, py_env, tmp_path):
+    r, report = faulty_run(floe, py_env, tmp_path, "large")
+    assert r.returncode == 1, r.stderr
+    # Refused at the sender with the Rust wording (`mesh_too_large` in zenoh_bus.rs), never sent:
+    assert re.search(
+        rf"floe: controller: participant `controller` failed at tick {FAULT_TICK}: its `command` sample is "
+        r"\d+ bytes, over the 60000 bytes a local run's low-latency links carry \(run with --loopback "
+        r"unix-batched or tcp for samples up to 1048576 bytes\)",
+        r.stderr,
+    ), r.stderr
+    assert report["ticks"] == FAULT_TICK, report["error"]
+
+
+def test_the_mesh_limit_is_the_rust_one():
+    from floe.bus import MESH_MAX_SAMPLE_BYTES
+
+    rust = (REPO / "services" / "bus" / "src" / "zenoh_bus.rs").read_text()
+    m = re.search(r"pub const MESH_MAX_SAMPLE_BYTES: usize = ([\d_]+);", rust)
+    assert m, "MESH_MAX_SAMPLE_BYTES not found in zenoh_bus.rs"
+    assert int(m.group(1).replace("_", "")) == MESH_MAX_SAMPLE_BYTES
+
+
 def test_an_external_participant_that_never_comes_is_named_at_the_join_timeout(floe, py_env, tmp_path):
     scen = tmp_path / "external.toml"
     text = (REPO / "scenarios" / "python" / "uhi-general-python.toml").read_text()

@@ -147,6 +147,14 @@ pub trait TickSink {
     fn on_tick_owned(&mut self, tick: u64, sim_time_ns: u64, samples: TickSamples) {
         self.on_tick(tick, sim_time_ns, &samples);
     }
+
+    /// Asked by the in-process runner after every tick it completes: a reason to end the run
+    /// there (Ctrl-C on `floe run --in-process` or `floe sweep`), or None to go on. The run
+    /// then ends with [`crate::BusError::ClockFailed`]`("<reason> at tick k")`: ticks before k
+    /// delivered, tick k never stepped, as a distributed run's clock reports it.
+    fn stop(&self) -> Option<String> {
+        None
+    }
 }
 
 /// A sink that does nothing.

@@ -104,8 +104,73 @@ pub fn run_in_process(
             }
         }
         collector.complete(roster, sink);
+        if let Some(reason) = (k < collector.final_tick).then(|| sink.stop()).flatten() {
+            return Err((
+                BusError::ClockFailed(format!("{reason} at tick {}", k + 1)),
+                collector.summary(&none),
+            ));
+        }
         store.prune_before(k);
         k += 1;
     }
     Ok(collector.summary(&none))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testkit::{chain_roster, ChainParticipant, CHAIN_LEN};
+    use crate::TickSamples;
+
+    /// Counts ticks and asks to stop once it has seen `after` of them.
+    struct StopAfter {
+        after: u64,
+        seen: u64,
+    }
+
+    impl TickSink for StopAfter {
+        fn on_tick(&mut self, _: u64, _: u64, _: &TickSamples) {
+            self.seen += 1;
+        }
+        fn stop(&self) -> Option<String> {
+            (self.seen >= self.after).then(|| "interrupted by SIGINT".to_string())
+        }
+    }
+
+    fn chain() -> Vec<Box<dyn Participant>> {
+        (0..CHAIN_LEN)
+            .map(|i| Box::new(ChainParticipant::new(i, 7)) as Box<dyn Participant>)
+            .collect()
+    }
+
+    #[test]
+    fn a_sink_that_asks_to_stop_ends_the_run_before_the_next_tick() {
+        let roster = chain_roster(false);
+        let mut sink = StopAfter { after: 6, seen: 0 };
+        let (err, summary) = run_in_process(&roster, &mut chain(), 100, 1_000_000, &mut sink)
+            .expect_err("the sink asked to stop");
+        assert_eq!(
+            err.to_string(),
+            "the clock ended the run: interrupted by SIGINT at tick 6"
+        );
+        assert_eq!(
+            summary.last_tick,
+            Some(5),
+            "ticks 0..=5 were delivered, 6 never ran"
+        );
+        assert_eq!(sink.seen, 6);
+        // The digest covers exactly those ticks: a clean run stopped by its last tick agrees.
+        let clean = run_in_process(&roster, &mut chain(), 5, 1_000_000, &mut crate::NullSink)
+            .expect("clean run");
+        assert_eq!(summary.digest, clean.digest);
+    }
+
+    #[test]
+    fn a_stop_asked_at_the_last_tick_does_not_fail_a_complete_run() {
+        let roster = chain_roster(false);
+        let mut sink = StopAfter { after: 11, seen: 0 };
+        let summary = run_in_process(&roster, &mut chain(), 10, 1_000_000, &mut sink)
+            .expect("the run was complete when the stop came");
+        assert_eq!(summary.last_tick, Some(10));
+    }
 }

@@ -37,6 +37,14 @@
 //!    died of a bad sample that reaches the clock later (a large one), the bad sample is what
 //!    the run reports. Samples from unknown senders, other sessions, or mismatched keys are
 //!    rejected and counted, never used.
+//! 5. **Links.** A local run's processes are either a mesh ([`BusOptions::mesh`], `floe run`'s
+//!    default: each process connects to the clock and to every process started before it,
+//!    gossip off, Zenoh's low-latency transport, so every message must fit in
+//!    [`MESH_MAX_MESSAGE_BYTES`]: a participant refuses to publish a sample over
+//!    [`MESH_MAX_SAMPLE_BYTES`], the clock splits its journals at [`JOURNAL_MAX_BYTES`] and clips
+//!    a `Failed` grant's reason) or peers that find each other by gossip over Zenoh's default
+//!    transport (`--loopback unix-batched` or `tcp`, a router or a config file: samples up to
+//!    [`floe_schemas::MAX_SAMPLE_BYTES`]). The protocol above is the same on both.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
@@ -74,7 +82,34 @@ pub struct BusOptions {
     pub join_timeout: Duration,
     /// Bound on the wait for one tick.
     pub tick_timeout: Duration,
+    /// A local run's explicit mesh (`floe run`'s default over Unix sockets): gossip off, since
+    /// `connect` names the clock and every process started before this one, so each pair of
+    /// processes has exactly one link; Zenoh's low-latency transport on it (a sample is written
+    /// to the socket by the publishing thread, without the TX task's hand-off; QoS off; no
+    /// fragmentation, so every message must fit in [`MESH_MAX_MESSAGE_BYTES`]); and a 20 ms
+    /// connect retry for a socket not bound yet. Every process of the run must agree (the
+    /// transport is negotiated per link). Ignored with `zenoh_config`.
+    pub mesh: bool,
 }
+
+/// The largest message a mesh link carries (a low-latency link has no fragmentation: one
+/// message is one frame of at most 65,535 bytes, Zenoh's batch size), with room for Zenoh's
+/// own header (key, encoding) and a journal's framing.
+pub const MESH_MAX_MESSAGE_BYTES: usize = 64_000;
+
+/// Why a sample cannot go on a mesh (the Python helper words it the same).
+pub fn mesh_too_large(topic: &str, bytes: usize) -> String {
+    format!(
+        "its `{topic}` sample is {bytes} bytes, over the {MESH_MAX_SAMPLE_BYTES} bytes a local run's low-latency links carry (run with --loopback unix-batched or tcp for samples up to {} bytes)",
+        floe_schemas::MAX_SAMPLE_BYTES
+    )
+}
+
+/// The largest sample (its whole envelope) a participant may publish on a mesh: small enough
+/// that the clock's journal can carry it to the observers in one message. A larger one is
+/// refused at its sender with [`BusError::ParticipantFailed`] naming the size and the limit;
+/// `--loopback unix-batched` or `tcp` carry samples up to [`floe_schemas::MAX_SAMPLE_BYTES`].
+pub const MESH_MAX_SAMPLE_BYTES: usize = 60_000;
 
 /// The name the clock uses on the bus.
 pub const CLOCK: &str = "clock";
@@ -94,8 +129,19 @@ pub fn open_session(opts: &BusOptions) -> Result<zenoh::Session, BusError> {
             c.insert_json5("mode", "\"peer\"").map_err(zerr)?;
             c.insert_json5("scouting/multicast/enabled", "false")
                 .map_err(zerr)?;
-            c.insert_json5("scouting/gossip/enabled", "true")
+            c.insert_json5("scouting/gossip/enabled", json_bool(!opts.mesh))
                 .map_err(zerr)?;
+            if opts.mesh {
+                c.insert_json5("transport/unicast/lowlatency", "true")
+                    .map_err(zerr)?;
+                c.insert_json5("transport/unicast/qos/enabled", "false")
+                    .map_err(zerr)?;
+                c.insert_json5(
+                    "connect/retry",
+                    r#"{"period_init_ms": 20, "period_max_ms": 500, "period_increase_factor": 2}"#,
+                )
+                .map_err(zerr)?;
+            }
             let listen = if opts.listen.is_empty() {
                 vec!["tcp/127.0.0.1:0".to_string()]
             } else {
@@ -117,6 +163,14 @@ pub fn open_session(opts: &BusOptions) -> Result<zenoh::Session, BusError> {
             .map_err(zerr)?;
     }
     zenoh::open(config).wait().map_err(zerr)
+}
+
+fn json_bool(b: bool) -> &'static str {
+    if b {
+        "true"
+    } else {
+        "false"
+    }
 }
 
 fn json_list(items: &[String]) -> String {
@@ -221,6 +275,14 @@ fn publish_envelope(
     type_name: &str,
 ) -> Result<(), BusError> {
     let bytes = env.to_bytes().map_err(|e| BusError::Zenoh(e.to_string()))?;
+    publish_bytes(publisher, bytes, type_name)
+}
+
+fn publish_bytes(
+    publisher: &zenoh::pubsub::Publisher<'_>,
+    bytes: Vec<u8>,
+    type_name: &str,
+) -> Result<(), BusError> {
     publisher
         .put(bytes)
         .encoding(Encoding::APPLICATION_OCTET_STREAM.with_schema(encoding_schema(type_name)))
@@ -510,7 +572,15 @@ pub fn run_participant(
                     flags: o.flags,
                     payload: o.payload,
                 };
-                publish_envelope(publisher, &env, o.type_name)?;
+                let bytes = env.to_bytes().map_err(|e| BusError::Zenoh(e.to_string()))?;
+                if opts.mesh && opts.zenoh_config.is_none() && bytes.len() > MESH_MAX_SAMPLE_BYTES {
+                    return Err(BusError::ParticipantFailed {
+                        participant: name.to_string(),
+                        tick: next_k,
+                        reason: mesh_too_large(&o.topic, bytes.len()),
+                    });
+                }
+                publish_bytes(publisher, bytes, o.type_name)?;
             }
             store.prune_before(next_k);
             ticks += 1;
@@ -698,6 +768,22 @@ pub fn run_clock_on(
     }
 }
 
+/// The longest reason a `Failed` grant carries to the participants and observers (the run's
+/// report keeps the whole error): a grant must fit in one message of a mesh link.
+const MAX_GRANT_REASON_BYTES: usize = 4096;
+
+/// `s` cut to at most `max` bytes at a character boundary, marked with "…" when cut.
+fn clip(s: &str, max: usize) -> String {
+    if s.len() <= max {
+        return s.to_string();
+    }
+    let mut end = max.saturating_sub('…'.len_utf8());
+    while !s.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}…", &s[..end])
+}
+
 struct ClockBus<'a> {
     publisher: zenoh::pubsub::Publisher<'a>,
     /// `floe/<s>/clock/ticks`, declared when the roster has observers.
@@ -707,8 +793,14 @@ struct ClockBus<'a> {
 
 /// A journal is sent once it holds this many ticks ([`TickJournal`])…
 pub const JOURNAL_TICKS: usize = 250;
-/// …or this many payload bytes (well inside [`floe_schemas::MAX_SAMPLE_BYTES`])…
-pub const JOURNAL_BYTES: usize = 256 * 1024;
+/// …or this many payload bytes…
+pub const JOURNAL_BYTES: usize = 48 * 1024;
+/// …and never more than this (a tick's samples then span two journals; an observer completes
+/// a tick from whatever journals bring it): one journal fits in one message of a mesh link
+/// ([`MESH_MAX_MESSAGE_BYTES`]) with any sample up to [`MESH_MAX_SAMPLE_BYTES`].
+pub const JOURNAL_MAX_BYTES: usize = 62_000;
+/// What a journaled sample costs beyond its payload and names (lengths, flags, tick).
+const JOURNAL_SAMPLE_OVERHEAD: usize = 48;
 /// …or when its oldest tick has waited this long (what a live viewer lags at most).
 pub const JOURNAL_PERIOD: Duration = Duration::from_millis(50);
 
@@ -721,6 +813,8 @@ struct Journaling<'a> {
     ticks: Option<Vec<JournalTick>>,
     bytes: usize,
     oldest: Option<Instant>,
+    /// Journals closed at [`JOURNAL_MAX_BYTES`], not sent yet.
+    full: Vec<Vec<JournalTick>>,
 }
 
 impl TickSink for Journaling<'_> {
@@ -734,20 +828,39 @@ impl TickSink for Journaling<'_> {
         let Some(ticks) = &mut self.ticks else {
             return;
         };
-        let samples: Vec<JournalSample> = samples
-            .into_values()
-            .map(|s| {
-                self.bytes += s.payload.len() + s.sender.len() + s.topic.len() + s.encoding.len();
-                JournalSample {
-                    sender: s.sender,
-                    topic: s.topic,
-                    encoding: s.encoding,
-                    flags: s.flags,
-                    payload: s.payload,
+        let mut cur = JournalTick {
+            tick,
+            samples: Vec::with_capacity(samples.len()),
+        };
+        for s in samples.into_values() {
+            let size = s.payload.len()
+                + s.sender.len()
+                + s.topic.len()
+                + s.encoding.len()
+                + JOURNAL_SAMPLE_OVERHEAD;
+            if self.bytes + size > JOURNAL_MAX_BYTES
+                && (!ticks.is_empty() || !cur.samples.is_empty())
+            {
+                if !cur.samples.is_empty() {
+                    let part = JournalTick {
+                        tick,
+                        samples: Vec::new(),
+                    };
+                    ticks.push(std::mem::replace(&mut cur, part));
                 }
-            })
-            .collect();
-        ticks.push(JournalTick { tick, samples });
+                self.full.push(std::mem::take(ticks));
+                self.bytes = 0;
+            }
+            self.bytes += size;
+            cur.samples.push(JournalSample {
+                sender: s.sender,
+                topic: s.topic,
+                encoding: s.encoding,
+                flags: s.flags,
+                payload: s.payload,
+            });
+        }
+        ticks.push(cur);
         self.oldest.get_or_insert_with(Instant::now);
     }
 }
@@ -755,7 +868,8 @@ impl TickSink for Journaling<'_> {
 impl Journaling<'_> {
     fn due(&self) -> bool {
         let n = self.ticks.as_ref().map_or(0, Vec::len);
-        n >= JOURNAL_TICKS
+        !self.full.is_empty()
+            || n >= JOURNAL_TICKS
             || self.bytes >= JOURNAL_BYTES
             || self.oldest.is_some_and(|t| t.elapsed() >= JOURNAL_PERIOD)
     }
@@ -773,17 +887,38 @@ impl ClockBus<'_> {
         let (Some(publisher), Some(ticks)) = (&self.journal, &mut j.ticks) else {
             return Ok(());
         };
+        for full in std::mem::take(&mut j.full) {
+            self.publish_journal(publisher, full, None, dt_ns)?;
+        }
+        let ticks = std::mem::take(ticks);
+        let with_end = end.is_none_or(|g| j.bytes + g.reason.len() <= JOURNAL_MAX_BYTES);
+        j.bytes = 0;
+        j.oldest = None;
+        if with_end {
+            self.publish_journal(publisher, ticks, end, dt_ns)
+        } else {
+            // The end's reason does not fit beside the ticks: the end goes alone, after them.
+            self.publish_journal(publisher, ticks, None, dt_ns)?;
+            self.publish_journal(publisher, Vec::new(), end, dt_ns)
+        }
+    }
+
+    fn publish_journal(
+        &self,
+        publisher: &zenoh::pubsub::Publisher<'_>,
+        ticks: Vec<JournalTick>,
+        end: Option<&StepGrant>,
+        dt_ns: u64,
+    ) -> Result<(), BusError> {
         let last = match (ticks.last(), end) {
             (Some(t), _) => t.tick,
             (None, Some(g)) => g.through_tick,
             (None, None) => return Ok(()),
         };
         let journal = TickJournal {
-            ticks: std::mem::take(ticks),
+            ticks,
             end: end.cloned(),
         };
-        j.bytes = 0;
-        j.oldest = None;
         let env = Envelope {
             schema_version: SCHEMA_VERSION,
             session: self.session_id.clone(),
@@ -810,7 +945,7 @@ impl ClockBus<'_> {
         let g = StepGrant {
             through_tick,
             state,
-            reason: reason.to_string(),
+            reason: clip(reason, MAX_GRANT_REASON_BYTES),
         };
         let journal = self.send_journal(j, dt_ns, Some(&g));
         self.publish_grant(&g, dt_ns)?;
@@ -888,6 +1023,7 @@ fn clock_loop(
         inner: sink,
         bytes: 0,
         oldest: None,
+        full: Vec::new(),
     };
     let _alive = session
         .liveliness()
@@ -1153,5 +1289,94 @@ mod tests {
         assert_eq!(r[0].0, "controller");
         // Nobody missing and everyone answering: nothing to rank.
         assert!(rank_missing(&everyone, &[], &status).is_empty());
+    }
+
+    fn tick_of(sizes: &[usize]) -> crate::TickSamples {
+        sizes
+            .iter()
+            .enumerate()
+            .map(|(i, n)| {
+                let sender = format!("p{i}");
+                let s = crate::TickSample {
+                    sender: sender.clone(),
+                    topic: "out".into(),
+                    encoding: "floe.ChainValue.v1".into(),
+                    flags: 0,
+                    payload: vec![i as u8; *n],
+                };
+                (format!("{sender}/out"), s)
+            })
+            .collect()
+    }
+
+    /// Every journal the clock would send fits in one message of a mesh link, even when a
+    /// tick's samples are large, and the journals together carry every sample once, in order.
+    #[test]
+    fn journals_split_at_the_mesh_message_size_and_lose_nothing() {
+        let mut inner = crate::NullSink;
+        let mut j = Journaling {
+            inner: &mut inner,
+            ticks: Some(Vec::new()),
+            bytes: 0,
+            oldest: None,
+            full: Vec::new(),
+        };
+        let ticks = [
+            vec![400, 900, 300, 1200, 500],
+            vec![MESH_MAX_SAMPLE_BYTES, 20_000, 45_000, 100],
+            vec![10; 5],
+            vec![30_000, 30_000, 30_000],
+        ];
+        let mut sent: Vec<Vec<JournalTick>> = Vec::new();
+        for (k, sizes) in ticks.iter().enumerate() {
+            j.on_tick_owned(k as u64, 0, tick_of(sizes));
+            if j.due() {
+                sent.append(&mut j.full);
+                sent.push(std::mem::take(j.ticks.as_mut().unwrap()));
+                j.bytes = 0;
+            }
+        }
+        sent.append(&mut j.full);
+        sent.push(std::mem::take(j.ticks.as_mut().unwrap()));
+        let mut seen: Vec<(u64, usize)> = Vec::new();
+        for batch in sent.into_iter().filter(|b| !b.is_empty()) {
+            let journal = TickJournal {
+                ticks: batch,
+                end: None,
+            };
+            let env = Envelope {
+                schema_version: SCHEMA_VERSION,
+                session: "s0123456789abcdef".into(),
+                sender: CLOCK.into(),
+                topic: TickJournal::TOPIC.into(),
+                tick: 3,
+                sim_time_ns: 0,
+                flags: 0,
+                payload: encode(&journal).unwrap(),
+            };
+            let n = env.to_bytes().unwrap().len();
+            assert!(n <= MESH_MAX_MESSAGE_BYTES, "a journal of {n} bytes");
+            for t in journal.ticks {
+                seen.extend(t.samples.iter().map(|s| (t.tick, s.payload.len())));
+            }
+        }
+        let want: Vec<(u64, usize)> = ticks
+            .iter()
+            .enumerate()
+            .flat_map(|(k, sizes)| sizes.iter().map(move |n| (k as u64, *n)))
+            .collect();
+        assert_eq!(seen, want);
+    }
+
+    #[test]
+    fn a_long_reason_is_clipped_at_a_character_boundary() {
+        assert_eq!(clip("short", 10), "short");
+        let long = "é".repeat(3000);
+        let c = clip(&long, MAX_GRANT_REASON_BYTES);
+        assert!(
+            c.len() <= MAX_GRANT_REASON_BYTES && c.ends_with('…'),
+            "{}",
+            c.len()
+        );
     }
 }

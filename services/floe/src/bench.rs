@@ -42,7 +42,12 @@ use zenoh::Wait;
 use crate::cli::{new_session_id, BenchArgs, BusArgs, ChainArgs, Loopback};
 use crate::launch::{free_port, spawn_floe, SocketDir};
 
-fn bus_opts(session: &str, listen: Vec<String>, connect: Vec<String>) -> floe_bus::BusOptions {
+fn bus_opts(
+    session: &str,
+    listen: Vec<String>,
+    connect: Vec<String>,
+    loopback: Loopback,
+) -> floe_bus::BusOptions {
     floe_bus::BusOptions {
         session: session.to_string(),
         zenoh_config: None,
@@ -50,12 +55,18 @@ fn bus_opts(session: &str, listen: Vec<String>, connect: Vec<String>) -> floe_bu
         connect,
         join_timeout: Duration::from_secs(15),
         tick_timeout: Duration::from_secs(3),
+        mesh: loopback.mesh(),
     }
 }
 
 /// The echo side: republishes every ping as a pong.
-fn echo(session: &str, connect: &str) -> anyhow::Result<i32> {
-    let z = floe_bus::open_session(&bus_opts(session, vec![], vec![connect.to_string()]))?;
+fn echo(session: &str, connect: &str, loopback: Loopback) -> anyhow::Result<i32> {
+    let z = floe_bus::open_session(&bus_opts(
+        session,
+        vec![],
+        vec![connect.to_string()],
+        loopback,
+    ))?;
     let publisher = z
         .declare_publisher(format!("floe/{session}/bench/pong"))
         .congestion_control(CongestionControl::Block)
@@ -90,15 +101,16 @@ fn echo(session: &str, connect: &str) -> anyhow::Result<i32> {
 /// uses with `--loopback` (the echo connects to this process's endpoint).
 fn ping_pong(pings: u64, payload: usize, loopback: Loopback) -> anyhow::Result<(f64, f64)> {
     let session = new_session_id();
-    let sockets = match loopback {
-        Loopback::Unix => Some(SocketDir::create()?),
-        Loopback::Tcp => None,
+    let sockets = if loopback.sockets() {
+        Some(SocketDir::create()?)
+    } else {
+        None
     };
     let ep = match &sockets {
         Some(d) => d.endpoint("bench"),
         None => format!("tcp/127.0.0.1:{}", free_port()?),
     };
-    let z = floe_bus::open_session(&bus_opts(&session, vec![ep.clone()], vec![]))?;
+    let z = floe_bus::open_session(&bus_opts(&session, vec![ep.clone()], vec![], loopback))?;
     let (tx, rx) = channel::<Vec<u8>>();
     let _sub = z
         .declare_subscriber(format!("floe/{session}/bench/pong"))
@@ -132,6 +144,8 @@ fn ping_pong(pings: u64, payload: usize, loopback: Loopback) -> anyhow::Result<(
             session.clone(),
             "--json".into(),
             ep.clone(),
+            "--loopback".into(),
+            loopback.as_arg().into(),
         ],
     )?;
     trx.recv_timeout(Duration::from_secs(15))
@@ -188,7 +202,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
             .as_ref()
             .map(|p| p.display().to_string())
             .context("echo needs an endpoint")?;
-        return echo(session, &connect);
+        return echo(session, &connect, a.loopback);
     }
     match a.what.as_deref() {
         None | Some("all") => return suite(&a),
@@ -227,6 +241,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
             connect: vec![],
             listen: vec![],
             loopback: a.loopback,
+            mesh: false,
             join_timeout: 15.0,
             tick_timeout: 3.0,
         },
@@ -722,6 +737,9 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     );
     let sweep1 = crate::sweep::sweep(&sweep_args(1))?;
     let sweep2 = crate::sweep::sweep(&sweep_args(2))?;
+    if let Some(why) = sweep1.interrupted.as_ref().or(sweep2.interrupted.as_ref()) {
+        anyhow::bail!("floe bench: the sweep was {why}");
+    }
     let speedup = sweep1.wall_s / sweep2.wall_s.max(1e-9);
 
     // 5. Memory.

@@ -77,10 +77,16 @@ pub struct BusArgs {
     #[arg(long)]
     pub listen: Vec<String>,
     /// How the processes of a local run reach each other when neither `--listen` nor
-    /// `--zenoh-config` is given: Unix-domain sockets in a private directory of the run
-    /// (`unix`, shorter hops) or TCP on 127.0.0.1 (`tcp`).
+    /// `--zenoh-config` is given: Unix-domain sockets in a private directory of the run, each
+    /// process linked to every other over Zenoh's low-latency transport (`unix`, the shortest
+    /// hops; samples up to 60,000 bytes), the same sockets with Zenoh's default transport
+    /// (`unix-batched`; samples up to 1 MiB), or TCP on 127.0.0.1 (`tcp`).
     #[arg(long, value_enum, default_value_t = Loopback::Unix)]
     pub loopback: Loopback,
+    /// Internal, set by `floe run` on the processes it starts: this process is part of a local
+    /// run's explicit mesh (`--loopback unix`; see `floe_bus::BusOptions::mesh`).
+    #[arg(long, hide = true)]
+    pub mesh: bool,
     /// Join timeout [s]: how long to wait for every participant before tick 0.
     #[arg(long, default_value_t = 15.0)]
     pub join_timeout: f64,
@@ -92,10 +98,16 @@ pub struct BusArgs {
 /// The links between the processes of a local run (see [`BusArgs::loopback`]).
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Loopback {
-    /// Zenoh's `unixsock-stream` transport: a socket per process in a directory of mode 0700.
+    /// Zenoh's `unixsock-stream` links, a socket per process in a directory of mode 0700, with
+    /// every process linked directly to every other (no gossip) over Zenoh's low-latency
+    /// transport: no TX-thread hand-off per sample, no fragmentation (samples up to
+    /// `floe_bus::MESH_MAX_SAMPLE_BYTES`).
     #[default]
     Unix,
-    /// Zenoh's TCP transport on 127.0.0.1, an ephemeral port per process.
+    /// The same sockets with Zenoh's default transport (batching, fragmentation), the links
+    /// found by gossip: samples up to 1 MiB.
+    UnixBatched,
+    /// Zenoh's TCP transport on 127.0.0.1, an ephemeral port per process, links by gossip.
     Tcp,
 }
 
@@ -104,23 +116,36 @@ impl Loopback {
     pub fn as_arg(self) -> &'static str {
         match self {
             Loopback::Unix => "unix",
+            Loopback::UnixBatched => "unix-batched",
             Loopback::Tcp => "tcp",
         }
+    }
+
+    /// Whether the run's processes listen on Unix sockets in a [`crate::launch::SocketDir`].
+    pub fn sockets(self) -> bool {
+        matches!(self, Loopback::Unix | Loopback::UnixBatched)
+    }
+
+    /// Whether they form an explicit low-latency mesh (`floe_bus::BusOptions::mesh`).
+    pub fn mesh(self) -> bool {
+        self == Loopback::Unix
     }
 
     /// How a table names the link.
     pub fn describe(self) -> &'static str {
         match self {
-            Loopback::Unix => "Unix socket",
+            Loopback::Unix => "Unix socket mesh",
+            Loopback::UnixBatched => "Unix socket, batched",
             Loopback::Tcp => "TCP loopback",
         }
     }
 
-    /// The other one (`floe bench` measures the hop over both).
+    /// The one `floe bench` compares it with in the same run: the mesh with the batched
+    /// transport over the same sockets (what the mesh buys), the others with the mesh.
     pub fn other(self) -> Loopback {
         match self {
-            Loopback::Unix => Loopback::Tcp,
-            Loopback::Tcp => Loopback::Unix,
+            Loopback::Unix => Loopback::UnixBatched,
+            Loopback::UnixBatched | Loopback::Tcp => Loopback::Unix,
         }
     }
 }
@@ -134,6 +159,7 @@ impl BusArgs {
             connect: self.connect.clone(),
             join_timeout: Duration::from_secs_f64(self.join_timeout),
             tick_timeout: Duration::from_secs_f64(self.tick_timeout),
+            mesh: self.mesh,
         }
     }
 }

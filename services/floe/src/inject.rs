@@ -9,7 +9,7 @@
 //! |---|---|---|
 //! | `garbage` | the schema version, then 97 random bytes | fatal: bad sample from P on T (does not decode) |
 //! | `truncated` | half a valid envelope | fatal: bad sample from P on T (truncated) |
-//! | `oversized` | 1 MiB + 1 byte ([`floe_schemas::MAX_SAMPLE_BYTES`] + 1) | fatal: bad sample from P on T (exceeds the limit) |
+//! | `oversized` | 1 MiB + 1 byte ([`floe_schemas::MAX_SAMPLE_BYTES`] + 1) | over links that fragment (`--loopback unix-batched`, `tcp`, a router): fatal, bad sample from P on T (exceeds the limit); on the default mesh, whose links carry one 64 KB frame, the receivers close their link to the injector and the run goes on unchanged |
 //! | `version` | an envelope with schema version + 1 | fatal: bad sample from P on T (schema version) |
 //! | `foreign-session` | valid envelopes of another session on P/T | rejected, counted |
 //! | `unknown-sender` | valid envelopes on `intruder/T` | rejected, counted |

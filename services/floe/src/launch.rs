@@ -50,12 +50,14 @@ extern "C" fn on_interrupt(sig: libc::c_int) {
     }
 }
 
-/// Makes SIGINT (Ctrl-C) and SIGTERM end a distributed run like a failure instead of killing
-/// the clock's process: the [`Children`] watchdog reports it at its next check (50 ms), the
+/// Makes SIGINT (Ctrl-C) and SIGTERM end a run like a failure instead of killing the
+/// process. Distributed, the [`Children`] watchdog reports it at its next check (50 ms), the
 /// clock sends the `Failed` grant, the services and the recorder exit and finish their files,
 /// and the run directory gets its report, `bus.log` and time series of every completed tick;
-/// the socket directory is removed. A second signal exits at once. Call it once the clock's
-/// session is open.
+/// the socket directory is removed. In-process (`floe run --in-process`, `floe sweep`), the
+/// run's sink asks the runner to stop after the tick it completed ([`floe_bus::TickSink::stop`])
+/// and the same files are written. A second signal exits at once. Call it once the run is set
+/// up (for a distributed run, once the clock's session is open).
 pub fn catch_interrupts() {
     let handler = on_interrupt as extern "C" fn(libc::c_int) as libc::sighandler_t;
     // SAFETY: the handler only touches an atomic and calls `_exit`.
@@ -65,12 +67,29 @@ pub fn catch_interrupts() {
     }
 }
 
+/// Gives SIGINT and SIGTERM back their default action (ending the process) once the part
+/// that handles them is over, so that a later Ctrl-C (e.g. in `floe bench` after its sweep)
+/// is not swallowed. A signal that already came stays recorded.
+pub fn release_interrupts() {
+    // SAFETY: restoring the default disposition has no preconditions.
+    unsafe {
+        libc::signal(libc::SIGINT, libc::SIG_DFL);
+        libc::signal(libc::SIGTERM, libc::SIG_DFL);
+    }
+}
+
 /// The signal that interrupted the run, if one did (see [`catch_interrupts`]).
 pub fn interrupted() -> Option<i32> {
     match INTERRUPT.load(Ordering::SeqCst) {
         0 => None,
         sig => Some(sig),
     }
+}
+
+/// "interrupted by SIGINT" once a signal came (see [`catch_interrupts`]): what a run that
+/// stops for it reports, followed by the tick.
+pub fn interrupt_reason() -> Option<String> {
+    interrupted().map(|sig| format!("interrupted by {}", signal_name(sig)))
 }
 
 fn signal_name(sig: i32) -> String {
@@ -120,6 +139,7 @@ impl SocketDir {
         if base.as_os_str().len() + 48 > MAX_SOCKET_PATH {
             base = std::path::PathBuf::from("/tmp");
         }
+        remove_stale_socket_dirs(&base);
         loop {
             let n = NEXT.fetch_add(1, Ordering::Relaxed);
             let path = base.join(format!("floe-{}-{n}", std::process::id()));
@@ -158,6 +178,74 @@ impl SocketDir {
             None => vec![],
         }
     }
+
+    /// What process `name` is told about its links: [`SocketDir::listen_args`] and, in a mesh
+    /// (`floe_bus::BusOptions::mesh`), `--mesh` and a `--connect` to the socket of every
+    /// process started before it (`earlier`, in order; the clock's is the caller's). So each
+    /// pair of processes has one link, opened by the later one.
+    pub fn link_args(
+        dir: Option<&SocketDir>,
+        mesh: bool,
+        name: &str,
+        earlier: &[String],
+    ) -> Vec<String> {
+        let mut a = Self::listen_args(dir, name);
+        if let (Some(d), true) = (dir, mesh) {
+            a.push("--mesh".into());
+            for e in earlier {
+                a.extend(["--connect".into(), d.endpoint(e)]);
+            }
+        }
+        a
+    }
+}
+
+/// Removes the socket directories that runs killed outright (SIGKILL, a crash) left in
+/// `base`: `floe-<pid>-<n>` directories of this user whose process is gone and which hold
+/// nothing but sockets and Zenoh's `.lock` files. Anything else is left alone.
+fn remove_stale_socket_dirs(base: &std::path::Path) {
+    use std::os::unix::fs::{FileTypeExt, MetadataExt};
+    let Ok(entries) = std::fs::read_dir(base) else {
+        return;
+    };
+    // SAFETY: getuid has no preconditions.
+    let uid = unsafe { libc::getuid() };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(pid) = name
+            .to_str()
+            .and_then(|n| n.strip_prefix("floe-"))
+            .and_then(|rest| rest.split_once('-'))
+            .filter(|(pid, n)| {
+                !pid.is_empty()
+                    && !n.is_empty()
+                    && pid.bytes().chain(n.bytes()).all(|b| b.is_ascii_digit())
+            })
+            .and_then(|(pid, _)| pid.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        let path = e.path();
+        let Ok(meta) = std::fs::symlink_metadata(&path) else {
+            continue;
+        };
+        if !meta.is_dir()
+            || meta.uid() != uid
+            || pid == std::process::id()
+            || std::path::Path::new(&format!("/proc/{pid}")).exists()
+        {
+            continue;
+        }
+        let only_sockets = std::fs::read_dir(&path).is_ok_and(|files| {
+            files.flatten().all(|f| {
+                f.file_type().is_ok_and(|t| t.is_socket())
+                    || f.file_name().to_string_lossy().ends_with(".lock")
+            })
+        });
+        if only_sockets {
+            let _ = std::fs::remove_dir_all(&path);
+        }
+    }
 }
 
 impl Drop for SocketDir {
@@ -171,7 +259,8 @@ impl Drop for SocketDir {
 ///
 /// With neither a listen endpoint nor a Zenoh config given, the clock listens on a Unix
 /// socket in a fresh [`SocketDir`] (returned: the participants listen there too, and it must
-/// outlive them), or with `--loopback tcp` on a free loopback port. A free port can only be
+/// outlive them; with `--loopback unix` the session is the first of the run's mesh and
+/// `bus.mesh` is set), or with `--loopback tcp` on a free loopback port. A free port can only be
 /// found by binding and releasing it, so another process (a concurrent run, a test) may take
 /// it before the session binds it; the session then fails to open and a fresh port is tried,
 /// up to [`BIND_ATTEMPTS`] times. On return `bus.listen` names the endpoint the session
@@ -180,12 +269,10 @@ pub fn open_clock_session(
     bus: &mut crate::cli::BusArgs,
     session: &str,
 ) -> Result<(zenoh::Session, Option<SocketDir>), BusError> {
-    if bus.zenoh_config.is_none()
-        && bus.listen.is_empty()
-        && bus.loopback == crate::cli::Loopback::Unix
-    {
+    if bus.zenoh_config.is_none() && bus.listen.is_empty() && bus.loopback.sockets() {
         let dir = SocketDir::create().map_err(|e| BusError::Zenoh(e.to_string()))?;
         bus.listen = vec![dir.endpoint(floe_bus::CLOCK)];
+        bus.mesh = bus.loopback.mesh();
         return match floe_bus::open_session(&bus.options(session)) {
             Ok(z) => Ok((z, Some(dir))),
             Err(e) => {
@@ -381,11 +468,8 @@ impl Drop for Children {
 
 impl Watchdog for Children {
     fn check(&mut self, tick: u64) -> Option<BusError> {
-        if let Some(sig) = interrupted() {
-            return Some(BusError::ClockFailed(format!(
-                "interrupted by {} at tick {tick}",
-                signal_name(sig)
-            )));
+        if let Some(reason) = interrupt_reason() {
+            return Some(BusError::ClockFailed(format!("{reason} at tick {tick}")));
         }
         if let Some(inj) = &mut self.injector {
             inj.at(tick);
@@ -428,6 +512,7 @@ mod tests {
             connect: vec![],
             listen: vec![],
             loopback: crate::cli::Loopback::Tcp,
+            mesh: false,
             join_timeout: 1.0,
             tick_timeout: 1.0,
         }
@@ -487,12 +572,32 @@ mod tests {
         let mode = std::fs::metadata(dir.path()).unwrap().permissions().mode();
         assert_eq!(mode & 0o777, 0o700, "only the user's processes may connect");
         assert!(std::fs::metadata(&sock).unwrap().file_type().is_socket());
+        assert!(b.mesh, "the default local run is a mesh");
+        let ep = |n: &str| format!("unixsock-stream/{}/{n}.sock", dir.path().display());
         assert_eq!(
             SocketDir::listen_args(Some(&dir), "plant"),
-            vec![
-                "--listen".to_string(),
-                format!("unixsock-stream/{}/plant.sock", dir.path().display())
+            vec!["--listen".to_string(), ep("plant")]
+        );
+        // In the mesh, the estimator links to the two processes started before it.
+        let earlier = ["plant".to_string(), "sensors".to_string()];
+        assert_eq!(
+            SocketDir::link_args(Some(&dir), true, "estimator", &earlier),
+            [
+                "--listen",
+                &ep("estimator"),
+                "--mesh",
+                "--connect",
+                &ep("plant")
             ]
+            .into_iter()
+            .map(String::from)
+            .chain(["--connect".to_string(), ep("sensors")])
+            .collect::<Vec<_>>()
+        );
+        assert_eq!(
+            SocketDir::link_args(Some(&dir), false, "estimator", &earlier),
+            vec!["--listen".to_string(), ep("estimator")],
+            "unix-batched: gossip finds the links"
         );
         let path = dir.path().to_path_buf();
         drop(z);
@@ -501,6 +606,37 @@ mod tests {
     }
 
     /// Two directories of one process are never the same one.
+    #[test]
+    fn a_dead_runs_socket_directory_is_removed_and_nothing_else() {
+        use std::os::unix::net::UnixListener;
+        let base = std::env::temp_dir().join(format!("floe-stale-test-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&base);
+        std::fs::create_dir_all(&base).unwrap();
+        let mut gone = std::process::Command::new("true").spawn().unwrap();
+        let dead = gone.id();
+        gone.wait().unwrap();
+        let dir = |name: String| {
+            let d = base.join(name);
+            std::fs::create_dir(&d).unwrap();
+            d
+        };
+        // A SIGKILLed run's directory: its sockets and a lock file.
+        let stale = dir(format!("floe-{dead}-0"));
+        let _l = UnixListener::bind(stale.join("clock.sock")).unwrap();
+        std::fs::write(stale.join("clock.sock.lock"), "").unwrap();
+        // A live run's (this process), one holding a user's file, one not floe's.
+        let live = dir(format!("floe-{}-99", std::process::id()));
+        let kept = dir(format!("floe-{dead}-1"));
+        std::fs::write(kept.join("notes.txt"), "mine").unwrap();
+        let other = dir(format!("floe-{dead}-x"));
+        remove_stale_socket_dirs(&base);
+        assert!(!stale.exists(), "the dead run's sockets are removed");
+        for d in [&live, &kept, &other] {
+            assert!(d.exists(), "{} must stay", d.display());
+        }
+        std::fs::remove_dir_all(&base).unwrap();
+    }
+
     #[test]
     fn socket_directories_are_fresh() {
         let a = SocketDir::create().unwrap();

@@ -412,6 +412,10 @@ impl TickSink for Sinks<'_> {
         }
         self.writer.on_tick(tick, sim_time_ns, samples);
     }
+
+    fn stop(&self) -> Option<String> {
+        self.writer.stop()
+    }
 }
 
 /// Collects the run's products tick by tick.
@@ -721,6 +725,12 @@ impl RunWriter {
 }
 
 impl TickSink for RunWriter {
+    /// Ctrl-C or SIGTERM on an in-process run or a sweep (once [`crate::launch::catch_interrupts`]
+    /// is installed): the run ends after the tick it completed, with its files.
+    fn stop(&self) -> Option<String> {
+        crate::launch::interrupt_reason()
+    }
+
     fn on_tick(&mut self, tick: u64, _sim_time_ns: u64, samples: &TickSamples) {
         if let Err(e) = self.absorb(tick, samples) {
             eprintln!("floe: recording tick {tick}: {e:#}");
@@ -793,9 +803,19 @@ fn run_inner(a: RunArgs) -> Result<i32> {
             writer: &mut writer,
             recorder: in_recorder.as_mut(),
         };
+        crate::launch::catch_interrupts();
         floe_bus::run_in_process(&roster, &mut parts, s.last_tick(), s.dt_ns(), &mut sinks)
     } else {
         let mut bus = a.bus.clone();
+        // A participant started by hand finds the others by gossip (it is told one endpoint):
+        // a run with one is not a mesh.
+        let external = a.external_all
+            || SERVICES
+                .iter()
+                .any(|n| s.participants.get(*n).is_some_and(|o| o.external));
+        if external && bus.loopback == crate::cli::Loopback::Unix {
+            bus.loopback = crate::cli::Loopback::UnixBatched;
+        }
         let cfg = ClockConfig {
             last_tick: s.last_tick(),
             dt_ns: s.dt_ns(),
@@ -807,7 +827,10 @@ fn run_inner(a: RunArgs) -> Result<i32> {
             Err(e) => Err((e, floe_bus::empty_summary(&cfg))),
             Ok((clock_session, sockets)) => {
                 crate::launch::catch_interrupts();
-                let mut procs = Vec::new();
+                let mut procs: Vec<crate::launch::ChildProc> = Vec::new();
+                let started = |procs: &[crate::launch::ChildProc]| -> Vec<String> {
+                    procs.iter().map(|p| p.name.clone()).collect()
+                };
                 for name in SERVICES {
                     let o = s.participants.get(name).cloned().unwrap_or_default();
                     if o.external || a.external_all {
@@ -825,7 +848,12 @@ fn run_inner(a: RunArgs) -> Result<i32> {
                         for c in &bus.listen {
                             args.extend(["--connect".into(), c.clone()]);
                         }
-                        args.extend(SocketDir::listen_args(sockets.as_ref(), name));
+                        args.extend(SocketDir::link_args(
+                            sockets.as_ref(),
+                            bus.mesh,
+                            name,
+                            &started(&procs),
+                        ));
                     }
                     let proc = match &o.command {
                         Some(cmd) => {
@@ -874,7 +902,12 @@ fn run_inner(a: RunArgs) -> Result<i32> {
                         for c in &bus.listen {
                             full.extend(["--connect".into(), c.clone()]);
                         }
-                        full.extend(SocketDir::listen_args(sockets.as_ref(), services::RECORDER));
+                        full.extend(SocketDir::link_args(
+                            sockets.as_ref(),
+                            bus.mesh,
+                            services::RECORDER,
+                            &started(&procs),
+                        ));
                     }
                     if let Some(v) = &a.viewer.viewer {
                         full.extend(["--viewer".into(), v.clone()]);
@@ -886,12 +919,17 @@ fn run_inner(a: RunArgs) -> Result<i32> {
                         spawn_floe(services::RECORDER, &full).context("starting the recorder")?,
                     );
                 }
+                let everyone = started(&procs);
                 let mut children =
                     Children::with_faults(procs, &a.kill, &a.stop, &a.inject, || {
                         let mut o = bus.options(&session);
                         o.listen.clear();
                         if o.zenoh_config.is_none() {
                             o.connect = bus.listen.clone();
+                        }
+                        // In a mesh the injector links to every process itself, as the last one.
+                        if let (Some(d), true) = (&sockets, o.mesh) {
+                            o.connect.extend(everyone.iter().map(|n| d.endpoint(n)));
                         }
                         o
                     })?;

@@ -21,6 +21,12 @@
 //!   (`supervisor.radiance.l_min_w_m2_sr_nm`), mean energy and mean waypoints reached;
 //! - `sweep.json`: the same summary plus the machine-side facts (wall time, process CPU time,
 //!   the largest number of runs that overlapped in time).
+//!
+//! Ctrl-C (or SIGTERM) ends a sweep early without losing it: no new run starts, the runs in
+//! flight stop at their next tick and are discarded (a run cut short is not a sample of the
+//! study), the three files are written for the runs that completed, `sweep.json` says
+//! `"interrupted": "interrupted by SIGINT"` with `runs_completed` of `runs_planned`, and the
+//! exit status is 130. A second Ctrl-C exits at once.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -207,7 +213,9 @@ pub fn percentile(v: &mut [f64], q: f64) -> f64 {
     v[rank.clamp(1, v.len()) - 1]
 }
 
-fn one_run(p: &Point, base: &Path, seed: u64) -> Result<(String, RunWriter, String)> {
+/// One in-process run: its outcome, its metrics and its digest, or None when Ctrl-C (or
+/// SIGTERM) stopped it part-way: an interrupted run is not a sample of the study.
+fn one_run(p: &Point, base: &Path, seed: u64) -> Result<Option<(String, RunWriter, String)>> {
     let mut s = p.scenario.clone();
     set_seed(&mut s, seed);
     let mut writer = RunWriter::metrics_only(&s)?;
@@ -216,6 +224,9 @@ fn one_run(p: &Point, base: &Path, seed: u64) -> Result<(String, RunWriter, Stri
     let r = floe_bus::run_in_process(&roster, &mut parts, s.last_tick(), s.dt_ns(), &mut writer);
     let (summary, error) = match r {
         Ok(s) => (s, None),
+        Err((floe_bus::BusError::ClockFailed(_), _)) if crate::launch::interrupted().is_some() => {
+            return Ok(None)
+        }
         Err((e, s)) => (s, Some(e)),
     };
     let m = &writer.metrics;
@@ -224,7 +235,7 @@ fn one_run(p: &Point, base: &Path, seed: u64) -> Result<(String, RunWriter, Stri
         (None, "Abort") => format!("aborted: {}", m.abort_reason),
         (None, _) => "completed".to_string(),
     };
-    Ok((outcome, writer, summary.digest))
+    Ok(Some((outcome, writer, summary.digest)))
 }
 
 /// Largest number of [start, end) intervals that overlap.
@@ -273,6 +284,12 @@ pub struct SweepResult {
     pub cpu_s: f64,
     pub max_concurrent_runs: usize,
     pub points: Vec<serde_json::Value>,
+    /// Runs planned (points × seeds) and completed: fewer when the sweep was interrupted.
+    pub runs_planned: usize,
+    pub runs_completed: usize,
+    /// "interrupted by SIGINT" when Ctrl-C (or SIGTERM) ended the sweep early: the files then
+    /// hold the runs that had completed, and the runs in flight are discarded.
+    pub interrupted: Option<String>,
 }
 
 /// Runs the sweep, writes its files and returns what it measured.
@@ -315,18 +332,25 @@ pub fn sweep(a: &SweepArgs) -> Result<SweepResult> {
     let errors: Mutex<Vec<String>> = Mutex::new(vec![]);
     let t0 = Instant::now();
     let cpu0 = cpu_time_s();
+    // Ctrl-C: no new run starts, the runs in flight stop at their next tick, and the files are
+    // written with the runs that completed (a second Ctrl-C exits at once).
+    crate::launch::catch_interrupts();
     std::thread::scope(|scope| {
         for worker in 0..jobs.min(tasks.len()) {
             let (tasks, next, rows, errors, pts, base) =
                 (&tasks, &next, &rows, &errors, &pts, &base);
             scope.spawn(move || loop {
+                if crate::launch::interrupted().is_some() {
+                    break;
+                }
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(&(p, seed)) = tasks.get(i) else {
                     break;
                 };
                 let start = t0.elapsed().as_secs_f64();
                 match one_run(&pts[p], base, seed) {
-                    Ok((outcome, w, digest)) => {
+                    Ok(None) => break,
+                    Ok(Some((outcome, w, digest))) => {
                         let end = t0.elapsed().as_secs_f64();
                         let m = &w.metrics;
                         let mut alts = m.altitudes.clone();
@@ -381,12 +405,20 @@ pub fn sweep(a: &SweepArgs) -> Result<SweepResult> {
             errors.join("; ")
         );
     }
+    crate::launch::release_interrupts();
+    let interrupted = crate::launch::interrupt_reason();
     let rows: Vec<RunRow> = rows
         .into_inner()
         .expect("rows")
         .into_iter()
-        .map(|r| r.expect("every task ran"))
+        .flatten()
         .collect();
+    if interrupted.is_none() {
+        anyhow::ensure!(
+            rows.len() == tasks.len(),
+            "floe sweep: a run did not report"
+        );
+    }
 
     // sweep.csv
     let mut csv = String::from(
@@ -435,6 +467,10 @@ pub fn sweep(a: &SweepArgs) -> Result<SweepResult> {
     for (pi, p) in pts.iter().enumerate() {
         let rs: Vec<&RunRow> = rows.iter().filter(|r| r.point == pi).collect();
         let n = rs.len() as u64;
+        if n == 0 {
+            // Only when interrupted: this point has no completed run to summarise.
+            continue;
+        }
         let k = rs.iter().filter(|r| r.collisions > 0).count() as u64;
         let (lo, hi) = wilson(k, n);
         let pc = k as f64 / n as f64;
@@ -499,6 +535,9 @@ pub fn sweep(a: &SweepArgs) -> Result<SweepResult> {
                 .collect::<Vec<_>>(),
         ),
         points: points_json,
+        runs_planned: tasks.len(),
+        runs_completed: rows.len(),
+        interrupted,
     };
     let mut j = serde_json::to_value(&result)?;
     j["runs"] = serde_json::to_value(&rows)?;
@@ -510,13 +549,22 @@ pub fn sweep(a: &SweepArgs) -> Result<SweepResult> {
         "wrote {}/{{sweep.csv,summary.csv,sweep.json}}",
         out.display()
     );
+    if let Some(why) = &result.interrupted {
+        eprintln!(
+            "floe sweep: {why} after {} of {} runs; the files hold the {} completed runs (the runs in flight were discarded)",
+            result.runs_completed, result.runs_planned, result.runs_completed
+        );
+    }
     Ok(result)
 }
 
-/// `floe sweep`.
+/// `floe sweep` (exit status 128 + the signal when interrupted, the shell's convention).
 pub fn run(a: SweepArgs) -> Result<i32> {
-    sweep(&a)?;
-    Ok(0)
+    let r = sweep(&a)?;
+    Ok(match r.interrupted {
+        Some(_) => crate::launch::interrupted().map_or(1, |sig| 128 + sig),
+        None => 0,
+    })
 }
 
 #[cfg(test)]

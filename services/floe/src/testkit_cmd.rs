@@ -8,7 +8,7 @@ use floe_bus::testkit::{chain_name, chain_roster, ChainParticipant, CHAIN_LEN};
 use floe_bus::{ClockConfig, NullSink, Participant};
 
 use crate::cli::{new_session_id, BusArgs, ChainArgs};
-use crate::launch::{open_clock_session, spawn_floe, Children, SocketDir};
+use crate::launch::{open_clock_session, spawn_floe, ChildProc, Children, SocketDir};
 
 /// Base step of the chain: 40 ms, as the thesis runs.
 const DT_NS: u64 = 40_000_000;
@@ -79,15 +79,27 @@ fn run_chain_result(a: &ChainArgs) -> anyhow::Result<ChainResult> {
                 for c in &child_bus.connect {
                     args.extend(["--connect".into(), c.clone()]);
                 }
-                args.extend(SocketDir::listen_args(sockets.as_ref(), &name));
+                let earlier: Vec<String> =
+                    procs.iter().map(|p: &ChildProc| p.name.clone()).collect();
+                args.extend(SocketDir::link_args(
+                    sockets.as_ref(),
+                    bus.mesh,
+                    &name,
+                    &earlier,
+                ));
                 if let Some(z) = &child_bus.zenoh_config {
                     args.extend(["--zenoh-config".into(), z.display().to_string()]);
                 }
                 procs.push(spawn_floe(&name, &args).with_context(|| format!("starting {name}"))?);
             }
+            let everyone: Vec<String> = procs.iter().map(|p| p.name.clone()).collect();
             let mut children = Children::with_faults(procs, &a.kill, &a.stop, &a.inject, || {
                 let mut o = child_bus.options(&session);
                 o.listen.clear();
+                // In a mesh the injector links to every process itself, as the last one.
+                if let (Some(d), true) = (&sockets, o.mesh) {
+                    o.connect.extend(everyone.iter().map(|n| d.endpoint(n)));
+                }
                 o
             })?;
             let cfg = ClockConfig {

@@ -82,8 +82,12 @@ fn same_digest_in_process_and_over_zenoh_three_times() {
         "--seed",
         "11",
     ]));
-    // Twice over the default Unix sockets, once over TCP on the loopback.
-    for (i, loopback) in ["unix", "unix", "tcp"].into_iter().enumerate() {
+    // Twice over the default mesh of Unix sockets, then over the same sockets with Zenoh's
+    // batched transport and gossip, and over TCP on the loopback.
+    for (i, loopback) in ["unix", "unix", "unix-batched", "tcp"]
+        .into_iter()
+        .enumerate()
+    {
         let z = digest(&chain(&[
             "--transport",
             "zenoh",
@@ -109,6 +113,32 @@ fn same_digest_in_process_and_over_zenoh_three_times() {
         "12",
     ]));
     assert_ne!(other, reference);
+}
+
+/// A sample the mesh cannot carry (its links have no fragmentation) is refused by its sender
+/// with an error naming the size and the limit, before it is sent; the same chain runs over
+/// `--loopback unix-batched` with the in-process digest.
+#[test]
+fn a_sample_too_large_for_the_mesh_is_refused_by_its_sender() {
+    let _g = ZENOH.lock().unwrap_or_else(|e| e.into_inner());
+    let big = ["--ticks", "50", "--seed", "3", "--pad", "70000"];
+    let r = chain(&big);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    let line = failure_line(&r);
+    assert!(line.contains("chain0"), "{line}");
+    assert!(
+        r.stderr
+            .contains("participant `chain0` failed at tick 0: its `value` sample is ")
+            && r.stderr
+                .contains("over the 60000 bytes a local run's low-latency links carry"),
+        "{}",
+        r.stderr
+    );
+    let mut inproc = big.to_vec();
+    inproc.extend(["--transport", "in-process"]);
+    let mut batched = big.to_vec();
+    batched.extend(["--loopback", "unix-batched"]);
+    assert_eq!(digest(&chain(&batched)), digest(&chain(&inproc)));
 }
 
 #[test]

@@ -314,6 +314,9 @@ fn killed_or_frozen_services_end_the_run_within_the_bound_naming_service_and_tic
 
 /// Garbage, truncated, oversized and wrong-version samples on every service topic end the run
 /// with a typed error naming the sender, the topic and the tick; nothing panics or hangs.
+/// (A sample over 1 MiB reaches the clock only over links that fragment: `--loopback
+/// unix-batched` here; on the default mesh the link itself refuses it, see
+/// `an_oversized_frame_on_the_mesh_cuts_off_its_sender_and_changes_nothing`.)
 #[test]
 fn bad_samples_on_every_topic_end_the_run_naming_sender_topic_and_tick() {
     let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -330,7 +333,11 @@ fn bad_samples_on_every_topic_end_the_run_naming_sender_topic_and_tick() {
             let dir = base.join(format!("{i}{j}"));
             std::fs::create_dir_all(&dir).unwrap();
             let inj = format!("{kind}:{topic}@100");
-            let r = floe_run(&scenario, &dir, &["--inject", &inj]);
+            let mut args = vec!["--inject", &inj];
+            if *kind == "oversized" {
+                args.extend(["--loopback", "unix-batched"]);
+            }
+            let r = floe_run(&scenario, &dir, &args);
             assert_eq!(r.code, 1, "{inj}: {}", r.stderr);
             assert!(!r.stderr.contains("panicked"), "{inj}: {}", r.stderr);
             let report = r.report();
@@ -347,6 +354,32 @@ fn bad_samples_on_every_topic_end_the_run_naming_sender_topic_and_tick() {
             check_run_dir(&r.dir, ticks);
         }
     }
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// On the default mesh a message over a link's 64 KB frame cannot travel at all: the process
+/// that receives one closes its link to the sender. A foreign peer sending 1 MiB on a
+/// participant's key is thus cut off, and the run completes with the clean digest.
+#[test]
+fn an_oversized_frame_on_the_mesh_cuts_off_its_sender_and_changes_nothing() {
+    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let base = scratch("oversized-mesh");
+    let scenario = short_scenario(&base);
+    let clean_dir = base.join("clean");
+    std::fs::create_dir_all(&clean_dir).unwrap();
+    let clean = floe_run(&scenario, &clean_dir, &["--in-process"]);
+    assert_eq!(clean.code, 0, "{}", clean.stderr);
+    let dir = base.join("mesh");
+    std::fs::create_dir_all(&dir).unwrap();
+    let r = floe_run(
+        &scenario,
+        &dir,
+        &["--inject", "oversized:controller/command@100"],
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert!(!r.stderr.contains("panicked"), "{}", r.stderr);
+    assert_eq!(r.report()["digest"], clean.report()["digest"]);
+    check_run_dir(&r.dir, TICKS);
     let _ = std::fs::remove_dir_all(&base);
 }
 
@@ -689,6 +722,59 @@ fn an_interrupted_run_keeps_what_it_recorded_and_leaves_nothing_behind() {
         );
     }
     assert!(socket_dirs().is_empty(), "{:?} left behind", socket_dirs());
+    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// Ctrl-C on an in-process run ends it the same way: after the tick it completed, with the
+/// error naming the signal and that tick, exit 130, and a run directory (report, time series,
+/// events, bus.log, recording) consistent up to that tick.
+#[test]
+fn an_interrupted_in_process_run_keeps_what_it_recorded() {
+    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let base = scratch("interrupt-inproc");
+    // 75,000 ticks: the signal comes long before the end, even on a fast machine.
+    let scenario = cut_scenario(&base, 3000);
+    let child = spawn(&run_args(&scenario, &base, &["--in-process"]), &base);
+    let pid = child.id();
+    let t0 = Instant::now();
+    while std::fs::read_to_string(base.join("run/timeseries.csv"))
+        .map(|t| t.lines().count())
+        .unwrap_or(0)
+        < 500
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "the run did not start"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let status = Command::new("kill")
+        .arg("-INT")
+        .arg(pid.to_string())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let t = Instant::now();
+    let r = finish(child, &base, "interrupted in-process run");
+    let took = t.elapsed().as_secs_f64();
+    assert_eq!(r.code, 130, "{}", r.stderr);
+    assert!(took < 10.0, "the interrupted run took {took:.1} s to end");
+    let report = r.report();
+    let ticks = report["ticks"].as_u64().unwrap();
+    let error = report["error"].as_str().unwrap_or_default();
+    assert_eq!(
+        error,
+        format!("the clock ended the run: interrupted by SIGINT at tick {ticks}"),
+        "the tick that never ran is named, as in a distributed run"
+    );
+    assert!((500..75_000).contains(&ticks), "{ticks} ticks");
+    assert_eq!(report["transport"], "in-process");
+    check_run_dir(&r.dir, ticks);
+    let rrd = std::fs::metadata(r.dir.join("recording.rrd")).map(|m| m.len());
+    assert!(
+        rrd.as_ref().is_ok_and(|n| *n > 0),
+        "the recording is kept: {rrd:?}"
+    );
     let _ = std::fs::remove_dir_all(&base);
 }
 

@@ -171,3 +171,119 @@ fn grid_errors_name_the_key() {
         "{e}"
     );
 }
+
+/// Ctrl-C on a sweep keeps the study it has: no new run starts, the runs in flight are
+/// discarded, the files hold exactly the runs that completed (each as its own clean run would
+/// give it), `sweep.json` says it was interrupted, and the exit status is 130.
+#[test]
+fn an_interrupted_sweep_writes_the_runs_that_completed() {
+    use std::io::{BufRead, BufReader};
+    use std::process::Stdio;
+    let out = std::env::temp_dir().join(format!("floe-sweep-interrupt-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_floe"))
+        .current_dir(root())
+        .args([
+            "sweep",
+            "scenarios/thesis/uhi-risk-willing.toml",
+            "--duration",
+            "100",
+            "--seeds",
+            "200",
+            "--jobs",
+            "2",
+            "--out",
+        ])
+        .arg(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("floe sweep starts");
+    let pid = child.id();
+    let stdout = child.stdout.take().unwrap();
+    let out_reader = std::thread::spawn(move || std::io::read_to_string(stdout).unwrap());
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut err_text = String::new();
+    let mut done = 0;
+    let mut line = String::new();
+    while done < 3 {
+        line.clear();
+        assert!(
+            stderr.read_line(&mut line).unwrap() > 0,
+            "sweep ended early: {err_text}"
+        );
+        err_text.push_str(&line);
+        if line.starts_with("sweep: [") {
+            done += 1;
+        }
+    }
+    let t = std::time::Instant::now();
+    assert!(Command::new("kill")
+        .arg("-INT")
+        .arg(pid.to_string())
+        .status()
+        .unwrap()
+        .success());
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
+    err_text.push_str(&rest);
+    let status = child.wait().unwrap();
+    let took = t.elapsed().as_secs_f64();
+    let stdout = out_reader.join().unwrap();
+    assert_eq!(status.code(), Some(130), "{err_text}\n{stdout}");
+    assert!(took < 10.0, "the interrupted sweep took {took:.1} s to end");
+
+    let j: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(j["interrupted"], "interrupted by SIGINT", "{j}");
+    assert_eq!(j["runs_planned"], 200);
+    let m = j["runs_completed"].as_u64().unwrap();
+    assert!((3..200).contains(&m), "{m} runs completed");
+    assert!(
+        err_text.contains(&format!(
+            "floe sweep: interrupted by SIGINT after {m} of 200 runs"
+        )),
+        "{err_text}"
+    );
+    let runs = j["runs"].as_array().unwrap();
+    assert_eq!(runs.len() as u64, m);
+    assert_eq!(
+        j["points"][0]["runs"].as_u64(),
+        Some(m),
+        "the summary covers them"
+    );
+    for r in runs {
+        let outcome = r["outcome"].as_str().unwrap();
+        assert!(!outcome.starts_with("failed"), "a cut run was kept: {r}");
+    }
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    assert_eq!(csv.lines().count() as u64, m + 1, "{csv}");
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    assert_eq!(summary.lines().count(), 2, "{summary}");
+
+    // A kept run is whole: its digest is the one a sweep of that seed alone gives.
+    let seed = runs[0]["seed"].as_u64().unwrap().to_string();
+    let o = Command::new(env!("CARGO_BIN_EXE_floe"))
+        .current_dir(root())
+        .args([
+            "sweep",
+            "scenarios/thesis/uhi-risk-willing.toml",
+            "--duration",
+            "100",
+            "--seeds",
+            "1",
+            "--seed0",
+            &seed,
+            "--quiet",
+            "--out",
+        ])
+        .arg(out.join("alone"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let alone: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("alone/sweep.json")).unwrap())
+            .unwrap();
+    assert_eq!(alone["runs"][0]["digest"], runs[0]["digest"]);
+    let _ = std::fs::remove_dir_all(&out);
+}
