@@ -170,6 +170,9 @@ def participant_arguments(description: str | None = None) -> argparse.ArgumentPa
     p.add_argument("--zenoh-config", default=None, help="a Zenoh JSON5 config file")
     p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
     p.add_argument("--mesh", action="store_true", help="part of a local run's mesh (set by floe run)")
+    # `floe run --no-recorder` tells every service so (a Rust service then does not wait for the
+    # recorder's token); a Python participant never waits for observers, which send it nothing.
+    p.add_argument("--no-recorder", action="store_true", help="the run has no recorder (set by floe run)")
     return p
 
 

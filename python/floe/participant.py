@@ -186,7 +186,7 @@ def serve(
     """Runs a participant as a ``floe run`` command and returns its exit code.
 
     Parses the arguments ``floe run`` appends (``--name --scenario --session --join-timeout
-    --tick-timeout --connect``), loads the scenario (for Δt), and runs `step_or_factory` — a step
+    --tick-timeout --connect --listen``, and ``--mesh`` or ``--no-recorder`` when they apply), loads the scenario (for Δt), and runs `step_or_factory` — a step
     function, or with ``factory=True`` a callable ``(scenario, args) -> step`` that builds one
     from the scenario. On failure prints ``floe: <name>: <error>`` to stderr and returns 1."""
     args = participant_arguments(description).parse_args(argv)

@@ -79,6 +79,19 @@ def test_a_sample_too_large_for_the_mesh_is_refused_by_the_python_participant(fl
     assert report["ticks"] == FAULT_TICK, report["error"]
 
 
+def test_a_python_controller_runs_without_the_recorder(floe, py_env, tmp_path):
+    # `floe run --no-recorder` passes `--no-recorder` to every participant command.
+    scen = scenario_variant(
+        REPO / "scenarios" / "python" / "uhi-general-python.toml", tmp_path / "short.toml", duration_s=20.0
+    )
+    out = tmp_path / "run"
+    r = run_floe(floe, ["run", str(scen), "--quiet", "--no-recorder", "--out", str(out)], py_env, 120)
+    assert r.returncode == 0, r.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["outcome"] == "completed" and report["ticks"] == 501, report
+    assert not (out / "recording.rrd").exists()
+
+
 def test_the_mesh_limit_is_the_rust_one():
     from floe.bus import MESH_MAX_SAMPLE_BYTES
 
