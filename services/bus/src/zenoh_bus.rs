@@ -701,6 +701,14 @@ pub struct ClockConfig {
     pub window: u64,
 }
 
+/// The grant window of a run ([`ClockConfig::window`]): a grant goes out every half window, so
+/// a wide one means fewer grant messages (one to every participant) per tick. The loop's
+/// delayed edges keep the participants within a tick or two of each other whatever the
+/// window, so it only bounds how far they compute past an end of run they have not heard of.
+/// 64 against 8 before: 1.05–1.10× faster missions in three interleaved pairs, same digests
+/// (`docs/performance.md`).
+pub const GRANT_WINDOW: u64 = 64;
+
 /// Called by the clock about every 50 ms with the current tick: returns an error to end the
 /// run (e.g. the process supervisor saw a child exit).
 pub trait Watchdog {

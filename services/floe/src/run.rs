@@ -819,7 +819,7 @@ fn run_inner(a: RunArgs) -> Result<i32> {
         let cfg = ClockConfig {
             last_tick: s.last_tick(),
             dt_ns: s.dt_ns(),
-            window: 8,
+            window: floe_bus::GRANT_WINDOW,
         };
         // Bound before any service starts: the endpoint they are told is the one listening.
         // A session that does not open fails the run before tick 0, with its report.

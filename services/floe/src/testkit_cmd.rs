@@ -105,7 +105,7 @@ fn run_chain_result(a: &ChainArgs) -> anyhow::Result<ChainResult> {
             let cfg = ClockConfig {
                 last_tick,
                 dt_ns: DT_NS,
-                window: 8,
+                window: floe_bus::GRANT_WINDOW,
             };
             let r = floe_bus::run_clock_on(
                 clock_session,
