@@ -654,6 +654,35 @@ fn a_tcp_run_listens_on_the_loopback_only_and_does_not_scout() {
     }
 }
 
+/// The run's `recording.rrd` exists and is not empty.
+fn assert_recording_kept(dir: &Path) {
+    let rrd = std::fs::metadata(dir.join("recording.rrd")).map(|m| m.len());
+    assert!(
+        rrd.as_ref().is_ok_and(|n| *n > 0),
+        "the recording is kept: {rrd:?}"
+    );
+}
+
+/// Sends SIGINT to a running `floe run`, waits for its end, checks the shell's 130 within
+/// 10 s, and returns the run with its report's tick count and error.
+fn interrupt(child: Child, base: &Path, what: &str) -> (Run, u64, String) {
+    let status = Command::new("kill")
+        .arg("-INT")
+        .arg(child.id().to_string())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let t = Instant::now();
+    let r = finish(child, base, what);
+    let took = t.elapsed().as_secs_f64();
+    assert_eq!(r.code, 130, "{what}: {}", r.stderr);
+    assert!(took < 10.0, "{what} took {took:.1} s to end");
+    let report = r.report();
+    let ticks = report["ticks"].as_u64().unwrap();
+    let error = report["error"].as_str().unwrap_or_default().to_string();
+    (r, ticks, error)
+}
+
 /// Ctrl-C (SIGINT) on a distributed run ends it as a failure naming the signal and the tick,
 /// within a few seconds: the run directory keeps every completed tick (report, time series,
 /// events, bus.log) and a recording, no service outlives the run, and its socket directory
@@ -690,31 +719,14 @@ fn an_interrupted_run_keeps_what_it_recorded_and_leaves_nothing_behind() {
     let kids = running_services(pid, &base, 500);
     assert_eq!(kids.len(), 6, "the five services and the recorder");
     assert_eq!(socket_dirs().len(), 1, "the run's socket directory");
-    let status = Command::new("kill")
-        .arg("-INT")
-        .arg(pid.to_string())
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let t = Instant::now();
-    let r = finish(child, &base, "interrupted run");
-    let took = t.elapsed().as_secs_f64();
-    assert_eq!(r.code, 130, "{}", r.stderr);
-    assert!(took < 10.0, "the interrupted run took {took:.1} s to end");
-    let report = r.report();
-    let ticks = report["ticks"].as_u64().unwrap();
-    let error = report["error"].as_str().unwrap_or_default();
+    let (r, ticks, error) = interrupt(child, &base, "the interrupted run");
     assert!(
         error.contains(&format!("interrupted by SIGINT at tick {ticks}")),
         "{error}"
     );
     assert!(ticks > 400 && ticks < 6001, "{ticks} ticks");
     check_run_dir(&r.dir, ticks);
-    let rrd = std::fs::metadata(r.dir.join("recording.rrd")).map(|m| m.len());
-    assert!(
-        rrd.as_ref().is_ok_and(|n| *n > 0),
-        "the recording is kept: {rrd:?}"
-    );
+    assert_recording_kept(&r.dir);
     for k in kids {
         assert!(
             !Path::new(&format!("/proc/{k}")).exists(),
@@ -735,7 +747,6 @@ fn an_interrupted_in_process_run_keeps_what_it_recorded() {
     // 75,000 ticks: the signal comes long before the end, even on a fast machine.
     let scenario = cut_scenario(&base, 3000);
     let child = spawn(&run_args(&scenario, &base, &["--in-process"]), &base);
-    let pid = child.id();
     let t0 = Instant::now();
     while std::fs::read_to_string(base.join("run/timeseries.csv"))
         .map(|t| t.lines().count())
@@ -748,20 +759,8 @@ fn an_interrupted_in_process_run_keeps_what_it_recorded() {
         );
         std::thread::sleep(Duration::from_millis(5));
     }
-    let status = Command::new("kill")
-        .arg("-INT")
-        .arg(pid.to_string())
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let t = Instant::now();
-    let r = finish(child, &base, "interrupted in-process run");
-    let took = t.elapsed().as_secs_f64();
-    assert_eq!(r.code, 130, "{}", r.stderr);
-    assert!(took < 10.0, "the interrupted run took {took:.1} s to end");
+    let (r, ticks, error) = interrupt(child, &base, "the interrupted in-process run");
     let report = r.report();
-    let ticks = report["ticks"].as_u64().unwrap();
-    let error = report["error"].as_str().unwrap_or_default();
     assert_eq!(
         error,
         format!("the clock ended the run: interrupted by SIGINT at tick {ticks}"),
@@ -770,11 +769,7 @@ fn an_interrupted_in_process_run_keeps_what_it_recorded() {
     assert!((500..75_000).contains(&ticks), "{ticks} ticks");
     assert_eq!(report["transport"], "in-process");
     check_run_dir(&r.dir, ticks);
-    let rrd = std::fs::metadata(r.dir.join("recording.rrd")).map(|m| m.len());
-    assert!(
-        rrd.as_ref().is_ok_and(|n| *n > 0),
-        "the recording is kept: {rrd:?}"
-    );
+    assert_recording_kept(&r.dir);
     let _ = std::fs::remove_dir_all(&base);
 }
 

@@ -172,6 +172,22 @@ fn grid_errors_name_the_key() {
     );
 }
 
+/// `floe sweep` of the risk-willing case cut to 100 s, writing to `out`.
+fn short_sweep(extra: &[&str], out: &std::path::Path) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_floe"));
+    c.current_dir(root())
+        .args([
+            "sweep",
+            "scenarios/thesis/uhi-risk-willing.toml",
+            "--duration",
+            "100",
+        ])
+        .args(extra)
+        .arg("--out")
+        .arg(out);
+    c
+}
+
 /// Ctrl-C on a sweep keeps the study it has: no new run starts, the runs in flight are
 /// discarded, the files hold exactly the runs that completed (each as its own clean run would
 /// give it), `sweep.json` says it was interrupted, and the exit status is 130.
@@ -181,20 +197,7 @@ fn an_interrupted_sweep_writes_the_runs_that_completed() {
     use std::process::Stdio;
     let out = std::env::temp_dir().join(format!("floe-sweep-interrupt-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_floe"))
-        .current_dir(root())
-        .args([
-            "sweep",
-            "scenarios/thesis/uhi-risk-willing.toml",
-            "--duration",
-            "100",
-            "--seeds",
-            "200",
-            "--jobs",
-            "2",
-            "--out",
-        ])
-        .arg(&out)
+    let mut child = short_sweep(&["--seeds", "200", "--jobs", "2"], &out)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -263,23 +266,12 @@ fn an_interrupted_sweep_writes_the_runs_that_completed() {
 
     // A kept run is whole: its digest is the one a sweep of that seed alone gives.
     let seed = runs[0]["seed"].as_u64().unwrap().to_string();
-    let o = Command::new(env!("CARGO_BIN_EXE_floe"))
-        .current_dir(root())
-        .args([
-            "sweep",
-            "scenarios/thesis/uhi-risk-willing.toml",
-            "--duration",
-            "100",
-            "--seeds",
-            "1",
-            "--seed0",
-            &seed,
-            "--quiet",
-            "--out",
-        ])
-        .arg(out.join("alone"))
-        .output()
-        .unwrap();
+    let o = short_sweep(
+        &["--seeds", "1", "--seed0", &seed, "--quiet"],
+        &out.join("alone"),
+    )
+    .output()
+    .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let alone: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("alone/sweep.json")).unwrap())
