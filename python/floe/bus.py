@@ -16,8 +16,10 @@ queue.
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
 import queue
+import threading
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -109,6 +111,26 @@ def open_session(opts: BusOptions) -> zenoh.Session:
         raise ZenohError(str(e)) from None
 
 
+def _keep_thread_state() -> None:
+    """Keeps the Python thread state of the calling (Zenoh) thread for the life of the process.
+
+    A callback that runs on one of Zenoh's own threads enters Python through
+    ``PyGILState_Ensure``, which creates a thread state when the thread has none, and
+    ``PyGILState_Release`` then deletes it again: every sample paid for a new thread state and
+    its frame stack, a 16 KiB ``mmap`` and ``munmap`` (the ``munmap`` flushes the TLB of every
+    core the process runs on, an inter-processor interrupt on a virtual machine). One
+    ``PyGILState_Ensure`` that is never released keeps the state: later callbacks find it and
+    only take and drop the GIL."""
+    ident = threading.get_ident()
+    if ident not in _KEPT_THREADS:
+        _KEPT_THREADS.add(ident)
+        ctypes.pythonapi.PyGILState_Ensure()
+
+
+#: The Zenoh threads whose thread state :func:`_keep_thread_state` keeps.
+_KEPT_THREADS: set[int] = set()
+
+
 def _direct(fn: Any) -> Any:
     """Runs a (queue-only) callback on Zenoh's receiving thread rather than through zenoh-python's
     default extra Python thread (`indirect=True`), saving one thread hand-off per sample; the
@@ -128,17 +150,21 @@ class EventQueue:
 
     def sample_callback(self) -> Any:
         put = self.q.put
+        keep = _keep_thread_state
 
         def on_sample(s: Any) -> None:
+            keep()
             put((SAMPLE, str(s.key_expr), s.payload.to_bytes()))
 
         return _direct(on_sample)
 
     def token_callback(self) -> Any:
         put = self.q.put
+        keep = _keep_thread_state
         kind_put = zenoh.SampleKind.PUT
 
         def on_token(s: Any) -> None:
+            keep()
             put((TOKEN, str(s.key_expr), s.kind == kind_put))
 
         return _direct(on_token)

@@ -1,0 +1,72 @@
+"""The Python bus layer on its own (``floe/bus.py``): how a process's Zenoh callbacks enter
+Python. Each test opens two sessions in one process, linked over the loopback, so that a sample
+published by one reaches the other's subscriber on a Zenoh receiving thread, as in a run."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+from floe import bus
+from floe.bus import BusOptions, EventQueue, open_session
+from conftest import free_port
+
+
+def linked_sessions():
+    port = free_port()
+    a = open_session(BusOptions(session="t", listen=[f"tcp/127.0.0.1:{port}"]))
+    b = open_session(BusOptions(session="t", connect=[f"tcp/127.0.0.1:{port}"]))
+    return a, b
+
+
+def deliver(a, b, callback, n: int = 5) -> None:
+    """Publishes `n` samples from session b to a subscriber of session a with `callback`."""
+    sub = a.declare_subscriber("t/x", callback)
+    pub = b.declare_publisher("t/x")
+    deadline = time.monotonic() + 10
+    while not pub.matching_status.matching and time.monotonic() < deadline:
+        time.sleep(0.02)
+    for _ in range(n):
+        pub.put(b"x")
+        time.sleep(0.02)
+    time.sleep(0.2)
+    pub.undeclare()
+    sub.undeclare()
+
+
+def test_a_zenoh_thread_keeps_its_python_thread_state():
+    """A thread-local value set in one callback is still there in the next one when the callback
+    keeps its thread state (``_keep_thread_state``, as every EventQueue callback does); without
+    it each callback starts from a new thread state, the control that shows the probe works."""
+    a, b = linked_sessions()
+    try:
+        for keep, want in [(False, [1, 1, 1, 1, 1]), (True, [1, 2, 3, 4, 5])]:
+            local = threading.local()
+            seen: list[tuple[int, bool]] = []
+
+            def probe(s, keep=keep, local=local, seen=seen):
+                if keep:
+                    bus._keep_thread_state()
+                local.n = getattr(local, "n", 0) + 1
+                seen.append((local.n, threading.get_ident() == threading.main_thread().ident))
+
+            deliver(a, b, bus._direct(probe))
+            assert [n for n, _ in seen] == want, f"keep={keep}: {seen}"
+            assert not any(on_main for _, on_main in seen), "the callbacks ran on Zenoh's thread"
+    finally:
+        b.close()
+        a.close()
+
+
+def test_the_event_queue_callbacks_keep_their_thread_state():
+    a, b = linked_sessions()
+    try:
+        events = EventQueue()
+        deliver(a, b, events.sample_callback(), n=3)
+        got = [events.get_nowait() for _ in range(3)]
+        assert all(e is not None and e[1] == "t/x" and e[2] == b"x" for e in got), got
+        assert bus._KEPT_THREADS, "no Zenoh thread kept its thread state"
+        assert threading.main_thread().ident not in bus._KEPT_THREADS
+    finally:
+        b.close()
+        a.close()
