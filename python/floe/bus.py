@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import ctypes
 import json
+import os
 import queue
 import threading
 from dataclasses import dataclass, field
@@ -36,6 +37,7 @@ __all__ = [
     "EventQueue",
     "MESH_MAX_SAMPLE_BYTES",
     "mesh_too_large",
+    "ZENOH_RUNTIME_LAYOUT",
 ]
 
 #: The largest sample (its whole envelope) a participant may publish in a mesh
@@ -80,8 +82,21 @@ class BusOptions:
     mesh: bool = False
 
 
+#: How floe lays out Zenoh's runtimes in every process (``ZENOH_RUNTIME_LAYOUT`` in
+#: ``services/bus/src/zenoh_bus.rs``; a test compares the two): the RX, TX, accept and network
+#: runtimes handed over to the application runtime, one thread for all of them, which saves
+#: the wake-ups between Zenoh's own threads on every sample. A ``ZENOH_RUNTIME`` already in the
+#: environment wins (``floe run`` passes its own to the participants it starts);
+#: ``ZENOH_RUNTIME='()'`` restores Zenoh's defaults.
+ZENOH_RUNTIME_LAYOUT: str = (
+    "(rx: (handover: app), acc: (handover: app), tx: (handover: app), net: (handover: app))"
+)
+
+
 def open_session(opts: BusOptions) -> zenoh.Session:
-    """Opens a Zenoh session as the Rust participants do."""
+    """Opens a Zenoh session as the Rust participants do (with :data:`ZENOH_RUNTIME_LAYOUT`
+    unless ``ZENOH_RUNTIME`` is set; Zenoh reads it when the process opens its first session)."""
+    os.environ.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME_LAYOUT)
     try:
         if opts.zenoh_config:
             config = zenoh.Config.from_file(opts.zenoh_config)

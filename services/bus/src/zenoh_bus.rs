@@ -165,6 +165,37 @@ pub fn open_session(opts: &BusOptions) -> Result<zenoh::Session, BusError> {
     zenoh::open(config).wait().map_err(zerr)
 }
 
+/// The environment variable through which Zenoh lays out its runtimes (the `zenoh-runtime`
+/// crate reads it once, when the process first needs a runtime).
+pub const ZENOH_RUNTIME_ENV: &str = "ZENOH_RUNTIME";
+
+/// How every floe process lays out Zenoh's runtimes: the RX, TX, accept and network runtimes
+/// are handed over to the application runtime, so that one thread runs them all.
+///
+/// With Zenoh's default layout a received sample crosses threads inside the receiving process
+/// before our callback even sees it: the socket is registered with the runtime that opened the
+/// link, whose thread wakes in `epoll` and then wakes the RX runtime's thread that reads it,
+/// and a process has up to six such threads (`app`, `acc`, `net`, `tx`, two `rx`). A lockstep
+/// run is a chain of small messages, one or two in flight per process, and on a 2-core virtual
+/// machine each extra wake-up costs more than the work it hands over. Measured on the thesis
+/// mission over the mesh (docs/performance.md): 1.2–1.4× faster in interleaved pairs with
+/// about a third less CPU, same digest. A user's own `ZENOH_RUNTIME` wins
+/// ([`one_zenoh_thread`]); `ZENOH_RUNTIME='()'` restores Zenoh's defaults.
+pub const ZENOH_RUNTIME_LAYOUT: &str =
+    "(rx: (handover: app), acc: (handover: app), tx: (handover: app), net: (handover: app))";
+
+/// Puts [`ZENOH_RUNTIME_LAYOUT`] in this process's environment unless `ZENOH_RUNTIME` is
+/// already set, and says whether it did. Call it first thing in `main`, before any thread or
+/// Zenoh session exists (the environment is read once, and children started later inherit
+/// it: a Python participant's Zenoh reads the same variable).
+pub fn one_zenoh_thread() -> bool {
+    if std::env::var_os(ZENOH_RUNTIME_ENV).is_some() {
+        return false;
+    }
+    std::env::set_var(ZENOH_RUNTIME_ENV, ZENOH_RUNTIME_LAYOUT);
+    true
+}
+
 fn json_bool(b: bool) -> &'static str {
     if b {
         "true"
