@@ -82,21 +82,24 @@ class BusOptions:
     mesh: bool = False
 
 
-#: How floe lays out Zenoh's runtimes in every process (``ZENOH_RUNTIME_LAYOUT`` in
-#: ``services/bus/src/zenoh_bus.rs``; a test compares the two): the RX, TX, accept and network
-#: runtimes handed over to the application runtime, one thread for all of them, which saves
-#: the wake-ups between Zenoh's own threads on every sample. A ``ZENOH_RUNTIME`` already in the
-#: environment wins (``floe run`` passes its own to the participants it starts);
-#: ``ZENOH_RUNTIME='()'`` restores Zenoh's defaults.
+#: How a process of a local run's mesh lays out Zenoh's runtimes (``ZENOH_RUNTIME_LAYOUT`` in
+#: ``services/bus/src/zenoh_bus.rs``, where the reasons are; a test compares the two): the RX,
+#: TX, accept and network runtimes handed over to the application runtime, one thread for all
+#: of them, which saves the wake-ups between Zenoh's own threads on every sample. Only for a
+#: mesh session (its low-latency links write from the publishing thread); a ``ZENOH_RUNTIME``
+#: already in the environment wins, and ``ZENOH_RUNTIME='()'`` restores Zenoh's defaults.
+#: Zenoh reads the variable once, when the process opens its first session: a program that
+#: opened a session of its own before keeps the layout that one had.
 ZENOH_RUNTIME_LAYOUT: str = (
     "(rx: (handover: app), acc: (handover: app), tx: (handover: app), net: (handover: app))"
 )
 
 
 def open_session(opts: BusOptions) -> zenoh.Session:
-    """Opens a Zenoh session as the Rust participants do (with :data:`ZENOH_RUNTIME_LAYOUT`
-    unless ``ZENOH_RUNTIME`` is set; Zenoh reads it when the process opens its first session)."""
-    os.environ.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME_LAYOUT)
+    """Opens a Zenoh session as the Rust participants do (a mesh session with
+    :data:`ZENOH_RUNTIME_LAYOUT` unless ``ZENOH_RUNTIME`` is set)."""
+    if opts.mesh and not opts.zenoh_config:
+        os.environ.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME_LAYOUT)
     try:
         if opts.zenoh_config:
             config = zenoh.Config.from_file(opts.zenoh_config)

@@ -113,7 +113,7 @@ def test_the_zenoh_runtime_layout_is_the_rust_one():
 _THREAD_KINDS = """
 import os, sys, time
 from floe.bus import BusOptions, open_session
-s = open_session(BusOptions(session="t", listen=["tcp/127.0.0.1:0"]))
+s = open_session(BusOptions(session="t", listen=["tcp/127.0.0.1:0"], mesh=sys.argv[1] == "mesh"))
 time.sleep(0.3)
 kinds = {open(f"/proc/self/task/{t}/comm").read().strip().split("-")[0] for t in os.listdir("/proc/self/task")}
 s.close()
@@ -122,18 +122,21 @@ print(" ".join(sorted(kinds)))
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-@pytest.mark.parametrize("runtime", [None, "()"])
-def test_a_python_process_runs_zenoh_on_one_thread(py_env, runtime):
+@pytest.mark.parametrize("mesh, runtime, one_thread", [(True, None, True), (False, None, False), (True, "()", False)])
+def test_a_python_mesh_process_runs_zenoh_on_one_thread(py_env, mesh, runtime, one_thread):
+    """A mesh session gets floe's layout; a session that is not part of a mesh keeps Zenoh's
+    defaults, and so does a process whose user set ``ZENOH_RUNTIME`` (here to the defaults)."""
     env = {k: v for k, v in py_env.items() if k != "ZENOH_RUNTIME"}
     if runtime is not None:
         env["ZENOH_RUNTIME"] = runtime
-    r = subprocess.run([sys.executable, "-c", _THREAD_KINDS], env=env, capture_output=True, text=True, timeout=60)
+    r = subprocess.run([sys.executable, "-c", _THREAD_KINDS, "mesh" if mesh else "peer"], env=env,
+                       capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     kinds = set(r.stdout.split())
     assert "app" in kinds, kinds
-    if runtime is None:  # floe's layout: Zenoh's other runtimes handed over to `app`
+    if one_thread:  # Zenoh's other runtimes handed over to `app`
         assert not kinds & {"acc", "net", "rx", "tx"}, kinds
-    else:  # a user's ZENOH_RUNTIME wins: Zenoh's defaults
+    else:
         assert kinds & {"acc", "net"}, kinds
 
 

@@ -21,8 +21,6 @@ mod testkit_cmd;
 static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn main() {
-    // Before any thread or Zenoh session: one Zenoh thread per process (and its children).
-    floe_bus::one_zenoh_thread();
     let code = cli::main();
     std::process::exit(code);
 }

@@ -340,13 +340,20 @@ fn child_thread_kinds(parent: u32) -> std::collections::BTreeSet<String> {
     kinds
 }
 
-/// The thread kinds seen in the chain's participants while a 4,000-tick chain runs, with
-/// `ZENOH_RUNTIME` set to `runtime` (None: unset, floe's own layout).
-fn chain_thread_kinds(runtime: Option<&str>) -> std::collections::BTreeSet<String> {
+/// The thread kinds seen in the chain's participants while a 4,000-tick chain runs over
+/// `loopback`, with `ZENOH_RUNTIME` set to `runtime` (None: unset, floe's own choice).
+fn chain_thread_kinds(loopback: &str, runtime: Option<&str>) -> std::collections::BTreeSet<String> {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_floe"));
-    cmd.args(["testkit", "chain", "--ticks", "4000"])
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null());
+    cmd.args([
+        "testkit",
+        "chain",
+        "--ticks",
+        "4000",
+        "--loopback",
+        loopback,
+    ])
+    .stdout(std::process::Stdio::null())
+    .stderr(std::process::Stdio::null());
     match runtime {
         Some(r) => cmd.env(floe_bus::ZENOH_RUNTIME_ENV, r),
         None => cmd.env_remove(floe_bus::ZENOH_RUNTIME_ENV),
@@ -360,15 +367,17 @@ fn chain_thread_kinds(runtime: Option<&str>) -> std::collections::BTreeSet<Strin
     kinds
 }
 
-/// Every process of a local run runs Zenoh on one thread (`floe_bus::ZENOH_RUNTIME_LAYOUT`,
-/// set by `floe`'s main for itself and the processes it starts): the chain participants'
-/// threads include Zenoh's `app` runtime and none of its `rx`, `tx`, `net` or `acc` threads.
-/// A user's `ZENOH_RUNTIME` wins: with `()` (Zenoh's defaults) the same participants have
-/// their `rx` threads, which also shows that the scan sees Zenoh's threads at all.
+/// Every process of a local run's mesh runs Zenoh on one thread
+/// (`floe_bus::ZENOH_RUNTIME_LAYOUT`, chosen by each process's first session): the chain
+/// participants' threads include Zenoh's `app` runtime and none of its `rx`, `tx`, `net` or
+/// `acc` threads. Over `unix-batched` (Zenoh's default transport, where the one thread could
+/// wait on itself) they keep Zenoh's threads, and a user's `ZENOH_RUNTIME` wins: with `()`
+/// (Zenoh's defaults) a mesh has its `rx` threads, which also shows that the scan sees
+/// Zenoh's threads at all.
 #[test]
-fn a_local_run_runs_zenoh_on_one_thread_per_process() {
+fn a_mesh_runs_zenoh_on_one_thread_per_process() {
     let _g = ZENOH.lock().unwrap_or_else(|e| e.into_inner());
-    let ours = chain_thread_kinds(None);
+    let ours = chain_thread_kinds("unix", None);
     assert!(ours.contains("app"), "no Zenoh app thread seen: {ours:?}");
     for k in ["rx", "tx", "net", "acc"] {
         assert!(
@@ -376,9 +385,11 @@ fn a_local_run_runs_zenoh_on_one_thread_per_process() {
             "a `{k}` thread with floe's layout: {ours:?}"
         );
     }
-    let defaults = chain_thread_kinds(Some("()"));
-    assert!(
-        defaults.contains("rx"),
-        "no `rx` thread with Zenoh's defaults: {defaults:?}"
-    );
+    for (loopback, runtime) in [("unix-batched", None), ("unix", Some("()"))] {
+        let kinds = chain_thread_kinds(loopback, runtime);
+        assert!(
+            kinds.contains("rx"),
+            "no `rx` thread over {loopback} with ZENOH_RUNTIME={runtime:?}: {kinds:?}"
+        );
+    }
 }
