@@ -27,8 +27,7 @@ pub use inprocess::run_in_process;
 pub use participant::{Inputs, Output, Participant};
 pub use roster::{input_tick, InputSpec, ParticipantSpec, Roster};
 pub use zenoh_bus::{
-    empty_summary, one_zenoh_thread, open_session, run_clock, run_clock_on, run_participant,
-    zenoh_runtime_set_here, BusOptions, ClockConfig, NoWatchdog, ParticipantExit, Watchdog, CLOCK,
-    GRANT_WINDOW, ZENOH_RUNTIME_ENV, ZENOH_RUNTIME_LAYOUT,
+    empty_summary, open_session, run_clock, run_clock_on, run_participant, BusOptions, ClockConfig,
+    NoWatchdog, ParticipantExit, Watchdog, CLOCK, GRANT_WINDOW,
 };
 pub mod testkit;
