@@ -35,24 +35,36 @@ def deliver(a, b, callback, n: int = 5) -> None:
 
 
 def test_a_zenoh_thread_keeps_its_python_thread_state():
-    """A thread-local value set in one callback is still there in the next one when the callback
-    keeps its thread state (``_keep_thread_state``, as every EventQueue callback does); without
-    it each callback starts from a new thread state, the control that shows the probe works."""
+    """A thread-local value set in one callback is still there in the next callback on the same
+    Zenoh thread when the callback keeps its thread state (``_keep_thread_state``, as every
+    EventQueue callback does): per thread the counter runs 1, 2, 3, … Without it each callback
+    starts from a new thread state and the counter is always 1, the control that shows the
+    probe works. (Zenoh's receiving runtime may run the callbacks on either of its threads.)"""
     a, b = linked_sessions()
     try:
-        for keep, want in [(False, [1, 1, 1, 1, 1]), (True, [1, 2, 3, 4, 5])]:
+        for keep in (False, True):
             local = threading.local()
-            seen: list[tuple[int, bool]] = []
+            seen: list[tuple[int, int]] = []
 
             def probe(s, keep=keep, local=local, seen=seen):
                 if keep:
                     bus._keep_thread_state()
                 local.n = getattr(local, "n", 0) + 1
-                seen.append((local.n, threading.get_ident() == threading.main_thread().ident))
+                seen.append((threading.get_ident(), local.n))
 
-            deliver(a, b, bus._direct(probe))
-            assert [n for n, _ in seen] == want, f"keep={keep}: {seen}"
-            assert not any(on_main for _, on_main in seen), "the callbacks ran on Zenoh's thread"
+            deliver(a, b, bus._direct(probe), n=6)
+            assert len(seen) == 6, seen
+            assert threading.main_thread().ident not in {t for t, _ in seen}, "callbacks on Zenoh's threads"
+            per_thread: dict[int, list[int]] = {}
+            for t, n in seen:
+                per_thread.setdefault(t, []).append(n)
+            # A thread an earlier test's EventQueue already kept cannot serve as the control.
+            fresh = {t: ns for t, ns in per_thread.items() if keep or t not in bus._KEPT_THREADS}
+            for t, ns in fresh.items():
+                want = list(range(1, len(ns) + 1)) if keep else [1] * len(ns)
+                assert ns == want, f"keep={keep}, thread {t}: {ns}"
+            if not keep:
+                assert any(len(ns) > 1 for ns in fresh.values()), f"no fresh thread ran twice: {seen}"
     finally:
         b.close()
         a.close()
