@@ -20,7 +20,22 @@ mod testkit_cmd;
 #[global_allocator]
 static ALLOC: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
+/// `RUST_LOG=zenoh_transport=debug floe …` writes Zenoh's own log (any `tracing` target) on
+/// stderr, where a run's child processes write theirs too (they inherit the variable; their
+/// stdout is not kept). Without `RUST_LOG` nothing is installed.
+fn init_log() {
+    if let Ok(filter) = tracing_subscriber::EnvFilter::try_from_default_env() {
+        let _ = tracing_subscriber::fmt()
+            .with_env_filter(filter)
+            .with_writer(std::io::stderr)
+            .with_ansi(false)
+            .with_thread_names(true)
+            .try_init();
+    }
+}
+
 fn main() {
+    init_log();
     let code = cli::main();
     std::process::exit(code);
 }
