@@ -42,6 +42,11 @@ __all__ = [
 #: (``MESH_MAX_SAMPLE_BYTES`` in ``services/bus/src/zenoh_bus.rs``; a test compares the two).
 MESH_MAX_SAMPLE_BYTES: int = 60_000
 
+#: How much longer than the join timeout a participant waits for the others
+#: (``PARTICIPANT_JOIN_GRACE`` in ``services/bus/src/zenoh_bus.rs``; a test compares the two):
+#: the clock, whose wait starts once every process is started, reports who is missing.
+PARTICIPANT_JOIN_GRACE_S: float = 2.0
+
 
 def mesh_too_large(topic: str, size: int) -> str:
     """Why a sample cannot go on a mesh, worded as ``mesh_too_large`` in ``zenoh_bus.rs``."""

@@ -42,6 +42,7 @@ import zenoh
 from floe import codec
 from floe.bus import (
     MESH_MAX_SAMPLE_BYTES,
+    PARTICIPANT_JOIN_GRACE_S,
     BusOptions,
     EventQueue,
     mesh_too_large,
@@ -123,12 +124,14 @@ class Participant:
 
             # Join: wait for everyone's `alive`, then say `ready`.
             early: list[tuple] = []
-            deadline = time.monotonic() + opts.join_timeout_s
+            # Longer than the clock's wait, so that the clock reports who is missing.
+            waits = opts.join_timeout_s + PARTICIPANT_JOIN_GRACE_S
+            deadline = time.monotonic() + waits
             while not eng.joined():
                 left = deadline - time.monotonic()
                 if left <= 0:
                     missing = sorted(eng.needed_alive() - eng.presence.alive)
-                    raise JoinTimeout(missing, [], opts.join_timeout_s)
+                    raise JoinTimeout(missing, [], waits)
                 ev = events.get(left)
                 if ev is None:
                     continue

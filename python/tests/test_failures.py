@@ -101,6 +101,15 @@ def test_the_mesh_limit_is_the_rust_one():
     assert int(m.group(1).replace("_", "")) == MESH_MAX_SAMPLE_BYTES
 
 
+def test_the_join_grace_is_the_rust_one():
+    from floe.bus import PARTICIPANT_JOIN_GRACE_S
+
+    rust = (REPO / "services" / "bus" / "src" / "zenoh_bus.rs").read_text()
+    m = re.search(r"pub const PARTICIPANT_JOIN_GRACE: Duration = Duration::from_secs\((\d+)\);", rust)
+    assert m, "PARTICIPANT_JOIN_GRACE not found in zenoh_bus.rs"
+    assert float(m.group(1)) == PARTICIPANT_JOIN_GRACE_S
+
+
 def test_an_external_participant_that_never_comes_is_named_at_the_join_timeout(floe, py_env, tmp_path):
     scen = tmp_path / "external.toml"
     text = (REPO / "scenarios" / "python" / "uhi-general-python.toml").read_text()

@@ -28,6 +28,6 @@ pub use participant::{Inputs, Output, Participant};
 pub use roster::{input_tick, InputSpec, ParticipantSpec, Roster};
 pub use zenoh_bus::{
     empty_summary, open_session, run_clock, run_clock_on, run_participant, BusOptions, ClockConfig,
-    NoWatchdog, ParticipantExit, Watchdog, CLOCK, GRANT_WINDOW,
+    NoWatchdog, ParticipantExit, Watchdog, CLOCK, GRANT_WINDOW, PARTICIPANT_JOIN_GRACE,
 };
 pub mod testkit;

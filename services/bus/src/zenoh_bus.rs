@@ -114,6 +114,14 @@ pub const MESH_MAX_SAMPLE_BYTES: usize = 60_000;
 /// The name the clock uses on the bus.
 pub const CLOCK: &str = "clock";
 
+/// How much longer than the join timeout a participant waits for the others (the Python
+/// helper waits as long): the clock is the one that reports who is missing, and a participant
+/// starts its wait before the clock starts its own (the clock's begins once every process is
+/// started). With the same bound the first participant's wait ran out first under load; it
+/// left, its `alive` token went with it, and the clock then listed it as missing beside the
+/// one that really was (3 runs of 40 with both cores busy).
+pub const PARTICIPANT_JOIN_GRACE: Duration = Duration::from_secs(2);
+
 fn zerr(e: impl std::fmt::Display) -> BusError {
     BusError::Zenoh(e.to_string())
 }
@@ -498,7 +506,8 @@ pub fn run_participant(
     let mut presence = Presence::default();
     let mut needed: BTreeSet<String> = roster.members().into_iter().collect();
     needed.insert(CLOCK.to_string());
-    let deadline = Instant::now() + opts.join_timeout;
+    let waits = opts.join_timeout + PARTICIPANT_JOIN_GRACE;
+    let deadline = Instant::now() + waits;
     let mut early: Vec<Event> = Vec::new();
     while !needed.is_subset(&presence.alive) {
         let left = deadline.saturating_duration_since(Instant::now());
@@ -507,7 +516,7 @@ pub fn run_participant(
             return Err(BusError::JoinTimeout {
                 missing,
                 waiting: vec![],
-                timeout_s: opts.join_timeout.as_secs_f64(),
+                timeout_s: waits.as_secs_f64(),
             });
         }
         match rx.recv_timeout(left) {

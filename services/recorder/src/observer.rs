@@ -188,7 +188,9 @@ pub fn run_observer(
     let mut needed: BTreeSet<String> = roster.members().into_iter().collect();
     needed.insert(CLOCK.to_string());
     let mut early: Vec<Event> = Vec::new();
-    let deadline = Instant::now() + opts.join_timeout;
+    // Longer than the clock's wait, so that the clock reports who is missing.
+    let waits = opts.join_timeout + floe_bus::PARTICIPANT_JOIN_GRACE;
+    let deadline = Instant::now() + waits;
     let token = |key: &str, present: bool, alive: &mut BTreeSet<String>| -> Option<String> {
         let (who, kind) = split_key(key, s)?;
         if kind != "alive" {
@@ -208,7 +210,7 @@ pub fn run_observer(
             return Err(BusError::JoinTimeout {
                 missing: needed.difference(&alive).cloned().collect(),
                 waiting: vec![],
-                timeout_s: opts.join_timeout.as_secs_f64(),
+                timeout_s: waits.as_secs_f64(),
             });
         }
         match rx.recv_timeout(left) {
