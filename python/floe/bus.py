@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import ctypes
 import json
+import os
 import queue
 import threading
 from dataclasses import dataclass, field
@@ -36,6 +37,7 @@ __all__ = [
     "EventQueue",
     "MESH_MAX_SAMPLE_BYTES",
     "mesh_too_large",
+    "ZENOH_RUNTIME_LAYOUT",
 ]
 
 #: The largest sample (its whole envelope) a participant may publish in a mesh
@@ -85,8 +87,24 @@ class BusOptions:
     mesh: bool = False
 
 
+#: How a process of a local run's mesh lays out Zenoh's runtimes (``ZENOH_RUNTIME_LAYOUT`` in
+#: ``services/bus/src/zenoh_bus.rs``, where the reasons are; a test compares the two): the RX,
+#: TX, accept and network runtimes handed over to the application runtime, one thread for all
+#: of them, which saves the wake-ups between Zenoh's own threads on every sample. Only for a
+#: mesh session (its low-latency links write from the publishing thread); a ``ZENOH_RUNTIME``
+#: already in the environment wins, and ``ZENOH_RUNTIME='()'`` restores Zenoh's defaults.
+#: Zenoh reads the variable once, when the process opens its first session: a program that
+#: opened a session of its own before keeps the layout that one had.
+ZENOH_RUNTIME_LAYOUT: str = (
+    "(rx: (handover: app), acc: (handover: app), tx: (handover: app), net: (handover: app))"
+)
+
+
 def open_session(opts: BusOptions) -> zenoh.Session:
-    """Opens a Zenoh session as the Rust participants do."""
+    """Opens a Zenoh session as the Rust participants do (a mesh session with
+    :data:`ZENOH_RUNTIME_LAYOUT` unless ``ZENOH_RUNTIME`` is set)."""
+    if opts.mesh and not opts.zenoh_config:
+        os.environ.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME_LAYOUT)
     try:
         if opts.zenoh_config:
             config = zenoh.Config.from_file(opts.zenoh_config)

@@ -110,6 +110,45 @@ def test_the_join_grace_is_the_rust_one():
     assert float(m.group(1)) == PARTICIPANT_JOIN_GRACE_S
 
 
+def test_the_zenoh_runtime_layout_is_the_rust_one():
+    from floe.bus import ZENOH_RUNTIME_LAYOUT
+
+    rust = (REPO / "services" / "bus" / "src" / "zenoh_bus.rs").read_text()
+    m = re.search(r'pub const ZENOH_RUNTIME_LAYOUT: &str =\s*"([^"]+)";', rust)
+    assert m, "ZENOH_RUNTIME_LAYOUT not found in zenoh_bus.rs"
+    assert m.group(1) == ZENOH_RUNTIME_LAYOUT
+
+
+_THREAD_KINDS = """
+import os, sys, time
+from floe.bus import BusOptions, open_session
+s = open_session(BusOptions(session="t", listen=["tcp/127.0.0.1:0"], mesh=sys.argv[1] == "mesh"))
+time.sleep(0.3)
+kinds = {open(f"/proc/self/task/{t}/comm").read().strip().split("-")[0] for t in os.listdir("/proc/self/task")}
+s.close()
+print(" ".join(sorted(kinds)))
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("mesh, runtime, one_thread", [(True, None, True), (False, None, False), (True, "()", False)])
+def test_a_python_mesh_process_runs_zenoh_on_one_thread(py_env, mesh, runtime, one_thread):
+    """A mesh session gets floe's layout; a session that is not part of a mesh keeps Zenoh's
+    defaults, and so does a process whose user set ``ZENOH_RUNTIME`` (here to the defaults)."""
+    env = {k: v for k, v in py_env.items() if k != "ZENOH_RUNTIME"}
+    if runtime is not None:
+        env["ZENOH_RUNTIME"] = runtime
+    r = subprocess.run([sys.executable, "-c", _THREAD_KINDS, "mesh" if mesh else "peer"], env=env,
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    kinds = set(r.stdout.split())
+    assert "app" in kinds, kinds
+    if one_thread:  # Zenoh's other runtimes handed over to `app`
+        assert not kinds & {"acc", "net", "rx", "tx"}, kinds
+    else:
+        assert kinds & {"acc", "net"}, kinds
+
+
 def test_an_external_participant_that_never_comes_is_named_at_the_join_timeout(floe, py_env, tmp_path):
     scen = tmp_path / "external.toml"
     text = (REPO / "scenarios" / "python" / "uhi-general-python.toml").read_text()

@@ -27,7 +27,8 @@ pub use inprocess::run_in_process;
 pub use participant::{Inputs, Output, Participant};
 pub use roster::{input_tick, InputSpec, ParticipantSpec, Roster};
 pub use zenoh_bus::{
-    empty_summary, open_session, run_clock, run_clock_on, run_participant, BusOptions, ClockConfig,
-    NoWatchdog, ParticipantExit, Watchdog, CLOCK, GRANT_WINDOW, PARTICIPANT_JOIN_GRACE,
+    empty_summary, one_zenoh_thread, open_session, run_clock, run_clock_on, run_participant,
+    zenoh_runtime_set_here, BusOptions, ClockConfig, NoWatchdog, ParticipantExit, Watchdog, CLOCK,
+    GRANT_WINDOW, PARTICIPANT_JOIN_GRACE, ZENOH_RUNTIME_ENV, ZENOH_RUNTIME_LAYOUT,
 };
 pub mod testkit;

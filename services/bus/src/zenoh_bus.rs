@@ -129,6 +129,9 @@ fn zerr(e: impl std::fmt::Display) -> BusError {
 /// Opens a Zenoh session: peer mode on the loopback with multicast scouting off, unless a
 /// config file says otherwise.
 pub fn open_session(opts: &BusOptions) -> Result<zenoh::Session, BusError> {
+    if opts.mesh && opts.zenoh_config.is_none() {
+        one_zenoh_thread();
+    }
     let mut config = match &opts.zenoh_config {
         Some(path) => zenoh::Config::from_file(path)
             .map_err(|e| BusError::Zenoh(format!("zenoh config {}: {e}", path.display())))?,
@@ -171,6 +174,58 @@ pub fn open_session(opts: &BusOptions) -> Result<zenoh::Session, BusError> {
             .map_err(zerr)?;
     }
     zenoh::open(config).wait().map_err(zerr)
+}
+
+/// The environment variable through which Zenoh lays out its runtimes (the `zenoh-runtime`
+/// crate reads it once, when the process first needs a runtime).
+pub const ZENOH_RUNTIME_ENV: &str = "ZENOH_RUNTIME";
+
+/// How a process of a local run's mesh lays out Zenoh's runtimes: the RX, TX, accept and
+/// network runtimes are handed over to the application runtime, so that one thread runs them
+/// all.
+///
+/// With Zenoh's default layout a received sample crosses threads inside the receiving process
+/// before our callback even sees it: the socket is registered with the runtime that opened the
+/// link, whose thread wakes in `epoll` and then wakes the RX runtime's thread that reads it,
+/// and a process has up to six such threads (`app`, `acc`, `net`, `tx`, two `rx`). A lockstep
+/// run is a chain of small messages, one or two in flight per process, and on a 2-core virtual
+/// machine each extra wake-up costs more than the work it hands over. Measured on the thesis
+/// mission over the mesh (docs/performance.md): 1.05–1.7× faster in interleaved pairs with a
+/// sixth to a third less CPU, same digest.
+///
+/// Only for the mesh ([`BusOptions::mesh`]), whose low-latency links write from the
+/// publishing thread: with Zenoh's default transport the TX task that drains a link's queue
+/// would share the one thread with the RX task that may wait for room in that queue (a router
+/// forwarding to its clients with congestion control *Block*), and a compose run through a
+/// router lost its clients that way. A user's own `ZENOH_RUNTIME` wins; `ZENOH_RUNTIME='()'`
+/// restores Zenoh's defaults. (The late joins once blamed on this layout were a participant's
+/// join wait running out before the clock's, more often when processes start faster: see
+/// [`PARTICIPANT_JOIN_GRACE`].)
+pub const ZENOH_RUNTIME_LAYOUT: &str =
+    "(rx: (handover: app), acc: (handover: app), tx: (handover: app), net: (handover: app))";
+
+/// Whether [`one_zenoh_thread`] put [`ZENOH_RUNTIME_LAYOUT`] in this process's environment
+/// (rather than finding a `ZENOH_RUNTIME` there).
+static LAYOUT_SET_HERE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Puts [`ZENOH_RUNTIME_LAYOUT`] in this process's environment unless `ZENOH_RUNTIME` is
+/// already set, and says whether it did. [`open_session`] calls it for a mesh session: Zenoh
+/// reads the variable once, when the process first needs a runtime, so the process's first
+/// session decides its layout.
+pub fn one_zenoh_thread() -> bool {
+    if std::env::var_os(ZENOH_RUNTIME_ENV).is_some() {
+        return false;
+    }
+    std::env::set_var(ZENOH_RUNTIME_ENV, ZENOH_RUNTIME_LAYOUT);
+    LAYOUT_SET_HERE.store(true, std::sync::atomic::Ordering::SeqCst);
+    true
+}
+
+/// Whether this process set `ZENOH_RUNTIME` itself ([`one_zenoh_thread`]): a child it starts
+/// must then not inherit it (`Command::env_remove`), since the child's own first session
+/// decides whether it is part of a mesh.
+pub fn zenoh_runtime_set_here() -> bool {
+    LAYOUT_SET_HERE.load(std::sync::atomic::Ordering::SeqCst)
 }
 
 fn json_bool(b: bool) -> &'static str {

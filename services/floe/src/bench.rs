@@ -514,6 +514,7 @@ fn floe_run(
 ) -> anyhow::Result<MissionRun> {
     let exe = std::env::current_exe().context("locating the floe binary")?;
     let mut cmd = std::process::Command::new(exe);
+    crate::launch::own_zenoh_runtime(&mut cmd);
     cmd.arg("run")
         .arg(scenario)
         .arg("--quiet")

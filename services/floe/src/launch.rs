@@ -313,6 +313,15 @@ fn open_clock_session_with(
     )))
 }
 
+/// A child decides its own Zenoh runtime layout by its first session (a mesh one gets
+/// `floe_bus::ZENOH_RUNTIME_LAYOUT`): it does not inherit the layout this process set for
+/// itself, only a `ZENOH_RUNTIME` the user set.
+pub fn own_zenoh_runtime(cmd: &mut Command) {
+    if floe_bus::zenoh_runtime_set_here() {
+        cmd.env_remove(floe_bus::ZENOH_RUNTIME_ENV);
+    }
+}
+
 /// Starts `floe <args…>` as a child process (stdout to null, stderr inherited so participant
 /// errors reach the user), in a process group of its own: a SIGSTOP fault then freezes only
 /// that child, and the kernel's SIGHUP + SIGCONT to a stopped member of an orphaned process
@@ -321,7 +330,9 @@ fn open_clock_session_with(
 /// liveliness watch), so it needs no terminal signal.
 pub fn spawn_floe(name: &str, args: &[String]) -> std::io::Result<ChildProc> {
     let exe = std::env::current_exe()?;
-    let child = Command::new(exe)
+    let mut cmd = Command::new(exe);
+    own_zenoh_runtime(&mut cmd);
+    let child = cmd
         .args(args)
         .process_group(0)
         .stdin(Stdio::null())
@@ -343,7 +354,9 @@ pub fn spawn_command(
     let (prog, rest) = argv
         .split_first()
         .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "empty command"))?;
-    let child = Command::new(prog)
+    let mut cmd = Command::new(prog);
+    own_zenoh_runtime(&mut cmd);
+    let child = cmd
         .args(rest)
         .args(extra_args)
         .process_group(0)

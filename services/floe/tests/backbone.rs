@@ -308,3 +308,88 @@ fn foreign_samples_are_counted_and_do_not_change_the_digest() {
         samples_rejected(&r)
     );
 }
+
+/// The names of the threads (`/proc/<pid>/task/*/comm`, up to the first `-`) of every child
+/// of `parent`.
+fn child_thread_kinds(parent: u32) -> std::collections::BTreeSet<String> {
+    let mut kinds = std::collections::BTreeSet::new();
+    let Ok(procs) = std::fs::read_dir("/proc") else {
+        return kinds;
+    };
+    for p in procs.flatten() {
+        let stat = std::fs::read_to_string(p.path().join("stat")).unwrap_or_default();
+        // `pid (comm) state ppid …`: the ppid is the second field after the comm's `)`.
+        let ppid = stat
+            .rsplit_once(')')
+            .and_then(|(_, rest)| rest.split_whitespace().nth(1))
+            .and_then(|s| s.parse::<u32>().ok());
+        if ppid != Some(parent) {
+            continue;
+        }
+        for t in std::fs::read_dir(p.path().join("task"))
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
+            if let Ok(comm) = std::fs::read_to_string(t.path().join("comm")) {
+                let comm = comm.trim();
+                kinds.insert(comm.split('-').next().unwrap_or(comm).to_string());
+            }
+        }
+    }
+    kinds
+}
+
+/// The thread kinds seen in the chain's participants while a 4,000-tick chain runs over
+/// `loopback`, with `ZENOH_RUNTIME` set to `runtime` (None: unset, floe's own choice).
+fn chain_thread_kinds(loopback: &str, runtime: Option<&str>) -> std::collections::BTreeSet<String> {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_floe"));
+    cmd.args([
+        "testkit",
+        "chain",
+        "--ticks",
+        "4000",
+        "--loopback",
+        loopback,
+    ])
+    .stdout(std::process::Stdio::null())
+    .stderr(std::process::Stdio::null());
+    match runtime {
+        Some(r) => cmd.env(floe_bus::ZENOH_RUNTIME_ENV, r),
+        None => cmd.env_remove(floe_bus::ZENOH_RUNTIME_ENV),
+    };
+    let mut child = cmd.spawn().expect("floe runs");
+    let mut kinds = std::collections::BTreeSet::new();
+    while child.try_wait().expect("wait").is_none() {
+        kinds.extend(child_thread_kinds(child.id()));
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    kinds
+}
+
+/// Every process of a local run's mesh runs Zenoh on one thread
+/// (`floe_bus::ZENOH_RUNTIME_LAYOUT`, chosen by each process's first session): the chain
+/// participants' threads include Zenoh's `app` runtime and none of its `rx`, `tx`, `net` or
+/// `acc` threads. Over `unix-batched` (Zenoh's default transport, where the one thread could
+/// wait on itself) they keep Zenoh's threads, and a user's `ZENOH_RUNTIME` wins: with `()`
+/// (Zenoh's defaults) a mesh has its `rx` threads, which also shows that the scan sees
+/// Zenoh's threads at all.
+#[test]
+fn a_mesh_runs_zenoh_on_one_thread_per_process() {
+    let _g = ZENOH.lock().unwrap_or_else(|e| e.into_inner());
+    let ours = chain_thread_kinds("unix", None);
+    assert!(ours.contains("app"), "no Zenoh app thread seen: {ours:?}");
+    for k in ["rx", "tx", "net", "acc"] {
+        assert!(
+            !ours.contains(k),
+            "a `{k}` thread with floe's layout: {ours:?}"
+        );
+    }
+    for (loopback, runtime) in [("unix-batched", None), ("unix", Some("()"))] {
+        let kinds = chain_thread_kinds(loopback, runtime);
+        assert!(
+            kinds.contains("rx"),
+            "no `rx` thread over {loopback} with ZENOH_RUNTIME={runtime:?}: {kinds:?}"
+        );
+    }
+}
