@@ -21,6 +21,7 @@ The rules it implements (the module doc of ``zenoh_bus.rs`` is the specification
 from __future__ import annotations
 
 import enum
+import struct
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Mapping
 
@@ -57,6 +58,10 @@ CLOCK = "clock"
 #: Event kinds queued by the transport: ("sample", key, bytes) and ("token", key, present).
 SAMPLE = "sample"
 TOKEN = "token"
+
+#: An envelope's fields after its strings: tick, sim time [ns], flags, payload length.
+_ENVELOPE_TAIL = struct.Struct("<QQIQ")
+_NOT_DECODED = object()
 
 
 class Offer(enum.Enum):
@@ -102,6 +107,25 @@ class SampleStore:
                 return None
             out.append(v)
         return out
+
+    def gather_ticks(self, roster: Roster, inputs: Iterable[InputSpec], k: int) -> list[tuple[bytes, int] | None] | None:
+        """As :meth:`gather`, with the tick each payload was published at."""
+        out: list[tuple[bytes, int] | None] = []
+        for i in inputs:
+            src = roster.get(i.sender)
+            t = input_tick(k, src.every if src else 1, i.delayed)
+            if t is None:
+                out.append(None)
+                continue
+            v = self._by_input.get((i.sender, i.topic), {}).get(t)
+            if v is None:
+                return None
+            out.append((v, t))
+        return out
+
+    def holds(self, sender: str, topic: str, tick: int) -> bool:
+        """Whether the store still holds that sample (it may have been pruned)."""
+        return tick in self._by_input.get((sender, topic), {})
 
     def missing(self, roster: Roster, inputs: Iterable[InputSpec], k: int) -> list[str]:
         """The inputs `gather` still lacks for tick `k`, as ``sender/topic@tick``."""
@@ -171,11 +195,18 @@ class Inputs:
 
     __slots__ = ("specs", "payloads", "_types", "_cache")
 
-    def __init__(self, specs: tuple[InputSpec, ...], payloads: list[bytes | None], types: list[str | None]):
+    def __init__(
+        self,
+        specs: tuple[InputSpec, ...],
+        payloads: list[bytes | None],
+        types: list[str | None],
+        decoded: dict[int, Any] | None = None,
+    ):
         self.specs = specs
         self.payloads = payloads
         self._types = types
-        self._cache: dict[int, Any] = {}
+        #: Input index → the value decoded when its sample arrived, or the CodecError it raised.
+        self._cache: dict[int, Any] = decoded if decoded is not None else {}
 
     def __len__(self) -> int:
         return len(self.specs)
@@ -186,7 +217,11 @@ class Inputs:
 
     def get(self, i: int) -> Any:
         if i in self._cache:
-            return self._cache[i]
+            v = self._cache[i]
+            if isinstance(v, codec.CodecError):
+                spec = self.specs[i]
+                raise BadInput(spec.sender, spec.topic, v) from None
+            return v
         data = self.payloads[i]
         if data is None:
             return None
@@ -267,6 +302,18 @@ class ParticipantEngine:
         for i in spec.inputs:
             info = codec.sample_for(i.sender, i.topic)
             self._types.append(info.name if info else None)
+        #: Subscribed key → (the envelope's bytes up to its tick, sender, topic): an envelope of
+        #: this session from the key's own sender and topic starts with exactly these bytes.
+        self._heads: dict[str, tuple[bytes, str, str]] = {}
+        for sender, topic in {(i.sender, i.topic) for i in spec.inputs} | {(CLOCK, "step")}:
+            head = codec.encode_envelope(codec.Envelope(codec.SCHEMA_VERSION, session, sender, topic, 0, 0, 0, b""))
+            self._heads[codec.key(session, sender, topic)] = (head[: -_ENVELOPE_TAIL.size], sender, topic)
+        #: (sender, topic) → schema type name of the inputs decoded on arrival.
+        self._input_types = {(i.sender, i.topic): n for i, n in zip(spec.inputs, self._types) if n is not None}
+        #: Output topic → its envelope's bytes up to the tick (see :meth:`envelope`).
+        self._out_heads: dict[str, bytes] = {}
+        #: (sender, topic, tick) → the payload decoded on arrival, or the CodecError it raised.
+        self._decoded: dict[tuple[str, str, int], Any] = {}
 
     # -- keys -------------------------------------------------------------------------------
     def input_keys(self) -> list[str]:
@@ -291,22 +338,44 @@ class ParticipantEngine:
         if gone == CLOCK:
             raise ClockLost(self.next_k)
 
-    def on_sample(self, key: str, data: bytes) -> None:
-        parts = split_key(key, self.session)
-        if parts is None:
-            self.ignored += 1
-            return
-        sender, topic = parts
+    def _fast_envelope(self, key: str, data: bytes) -> tuple[str, str, int, bytes] | None:
+        """(sender, topic, tick, payload) of an envelope from the key's own sender, topic and
+        session, read without decoding its strings (their bytes are compared at once); None
+        for anything else, which the full decoder then reports or rejects."""
+        head = self._heads.get(key)
+        if head is None or not data.startswith(head[0]) or len(data) > codec.MAX_SAMPLE_BYTES:
+            return None
+        off = len(head[0])
         try:
-            env = codec.decode_envelope(data)
-        except codec.CodecError as e:
-            raise BadSample(sender, topic, self.next_k, e) from None
-        if env.session != self.session or env.sender != sender or env.topic != topic:
-            self.ignored += 1
-            return
+            tick, _sim_ns, _flags, n = _ENVELOPE_TAIL.unpack_from(data, off)
+        except struct.error:
+            return None
+        start = off + _ENVELOPE_TAIL.size
+        if start + n != len(data):
+            return None
+        return head[1], head[2], tick, data[start:]
+
+    def on_sample(self, key: str, data: bytes) -> None:
+        fast = self._fast_envelope(key, data)
+        if fast is not None:
+            sender, topic, tick, payload = fast
+        else:
+            parts = split_key(key, self.session)
+            if parts is None:
+                self.ignored += 1
+                return
+            sender, topic = parts
+            try:
+                env = codec.decode_envelope(data)
+            except codec.CodecError as e:
+                raise BadSample(sender, topic, self.next_k, e) from None
+            if env.session != self.session or env.sender != sender or env.topic != topic:
+                self.ignored += 1
+                return
+            tick, payload = env.tick, env.payload
         if sender == CLOCK:
             try:
-                g = codec.decode("StepGrant", env.payload)
+                g = codec.decode("StepGrant", payload)
             except codec.CodecError as e:
                 raise BadSample(CLOCK, topic, self.next_k, e) from None
             old = self.grant
@@ -314,8 +383,18 @@ class ParticipantEngine:
             if old is None or g.through_tick >= old.through_tick or g.state != running:
                 self.grant = g
             return
-        if self.store.offer(sender, topic, env.tick, env.payload) is not Offer.KEPT:
+        if self.store.offer(sender, topic, tick, payload) is not Offer.KEPT:
             self.ignored += 1
+            return
+        # Decoded now, while the participant waits for its other inputs, rather than inside
+        # the step on the tick's critical path; a payload that does not decode is kept as its
+        # error and raised (BadInput) only when the step reads it, as before.
+        type_name = self._input_types.get((sender, topic))
+        if type_name is not None:
+            try:
+                self._decoded[(sender, topic, tick)] = codec.decode(type_name, payload)
+            except codec.CodecError as e:
+                self._decoded[(sender, topic, tick)] = e
 
     def on_event(self, ev: tuple) -> None:
         if ev[0] == TOKEN:
@@ -329,11 +408,21 @@ class ParticipantEngine:
         n = 0
         spec = self.spec
         while self.grant is not None and self.next_k <= self.grant.through_tick:
-            payloads = self.store.gather(self.roster, spec.inputs, self.next_k)
-            if payloads is None:
+            found = self.store.gather_ticks(self.roster, spec.inputs, self.next_k)
+            if found is None:
                 break
             k = self.next_k
-            inputs = Inputs(spec.inputs, payloads, self._types)
+            payloads: list[bytes | None] = []
+            decoded: dict[int, Any] = {}
+            for n, (i, f) in enumerate(zip(spec.inputs, found)):
+                if f is None:
+                    payloads.append(None)
+                    continue
+                payloads.append(f[0])
+                v = self._decoded.get((i.sender, i.topic, f[1]), _NOT_DECODED)
+                if v is not _NOT_DECODED:
+                    decoded[n] = v
+            inputs = Inputs(spec.inputs, payloads, self._types, decoded)
             self.stepping = k
             try:
                 result = step(k, k * self.dt_ns, inputs)
@@ -344,16 +433,26 @@ class ParticipantEngine:
             except Exception as e:  # a participant's own failure: name it, with the tick
                 raise ParticipantFailed(self.name, k, f"{type(e).__name__}: {e}") from e
             for topic, payload, type_name, flags in self._outputs(k, result):
-                env = codec.Envelope(
-                    codec.SCHEMA_VERSION, self.session, self.name, topic, k, k * self.dt_ns, flags, payload
-                )
-                publish(topic, codec.encode_envelope(env), type_name)
+                publish(topic, self.envelope(topic, k, flags, payload), type_name)
             self.stepping = None
             self.store.prune_before(k)
+            store = self.store
+            self._decoded = {d: v for d, v in self._decoded.items() if store.holds(*d)}
             self.ticks += 1
             self.next_k += spec.every
             n += 1
         return n
+
+    def envelope(self, topic: str, k: int, flags: int, payload: bytes) -> bytes:
+        """The envelope bytes of this participant's `topic` sample for tick k (what
+        ``codec.encode_envelope`` gives, from the topic's header bytes kept once)."""
+        head = self._out_heads.get(topic)
+        if head is None:
+            head = codec.encode_envelope(
+                codec.Envelope(codec.SCHEMA_VERSION, self.session, self.name, topic, 0, 0, 0, b"")
+            )[: -_ENVELOPE_TAIL.size]
+            self._out_heads[topic] = head
+        return b"".join((head, _ENVELOPE_TAIL.pack(k, k * self.dt_ns, flags, len(payload)), payload))
 
     def _outputs(self, k: int, result: Any) -> list[tuple[str, bytes, str, int]]:
         if isinstance(result, Output):

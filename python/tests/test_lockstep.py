@@ -186,3 +186,51 @@ def test_a_delayed_edge_has_no_sample_at_tick_zero():
     e.on_event((SAMPLE, f"floe/{S}/dst/value", env_bytes("dst", "value", 0, chain(5))))
     e.compute(step, lambda *a: None)
     assert seen[1].state == 5
+
+
+def test_the_envelope_fast_path_reads_what_the_decoder_reads_and_nothing_else():
+    """On a subscribed key, an envelope of this session from the key's own sender and topic is
+    read without decoding its strings; every other byte string goes to the full decoder (which
+    names the error or rejects it), so the two paths cannot disagree."""
+    e = engine()
+    key = f"floe/{S}/src/value"
+    good = env_bytes("src", "value", 12, chain(5))
+    env = codec.decode_envelope(good)
+    assert e._fast_envelope(key, good) == ("src", "value", 12, env.payload)
+    assert e._fast_envelope(f"floe/{S}/clock/step", grant(3)[2])[:3] == ("clock", "step", 3)
+    for other in [
+        env_bytes("src", "value", 12, chain(5), session="sesx"),  # another session
+        env_bytes("dst", "value", 12, chain(5)),  # another sender on src's key
+        good + b"\x00",  # trailing bytes
+        good[:-1],  # truncated payload
+        good[:40],  # truncated inside the header
+        b"",
+    ]:
+        assert e._fast_envelope(key, other) is None
+    assert e._fast_envelope(f"floe/{S}/nobody/value", good) is None, "not a subscribed key"
+
+
+def test_inputs_are_decoded_on_arrival_and_the_cache_is_pruned_with_the_store():
+    """An input is decoded when it arrives (off the tick's critical path); a payload that does
+    not decode still fails only the step that reads it; decoded values go with their samples."""
+    e, r = engine(), Recorder()
+    e.on_event(grant(200))
+    for k in range(150):
+        e.on_event(sample("src", k, k))
+        assert e.compute(r.step, r.publish) == 1
+    assert [s for _, _, s in r.seen] == list(range(150))
+    assert len(e._decoded) <= 2, e._decoded
+    e.on_event((SAMPLE, f"floe/{S}/src/value", env_bytes("src", "value", 150, b"\x01")))
+    assert len(e._decoded) <= 2
+    raw_only = lambda tick, t, inputs: {"value": T.ChainValue(len(inputs.raw(0)), [], 0.0)}
+    assert e.compute(raw_only, r.publish) == 1, "a step that does not decode it does not fail"
+    e.on_event((SAMPLE, f"floe/{S}/src/value", env_bytes("src", "value", 151, b"\x01")))
+    with pytest.raises(ParticipantFailed, match=r"failed at tick 151: input `src/value` does not decode"):
+        e.compute(r.step, r.publish)
+
+
+def test_the_output_envelope_is_the_codec_s():
+    e = engine()
+    for k, flags, payload in [(0, 0, b""), (7, 1, chain(3)), (2**30, 0, b"x" * 300)]:
+        want = codec.encode_envelope(codec.Envelope(codec.SCHEMA_VERSION, S, "dst", "value", k, k * DT_NS, flags, payload))
+        assert e.envelope("value", k, flags, payload) == want
