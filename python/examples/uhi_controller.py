@@ -439,6 +439,27 @@ class Controller:
 
     def _check(self, tick: int, est: Any, uhi: Any, draft: float | None, look_ahead: Any,
                cmd: MissionCommand) -> None:
+        """The controller core's input checks (``ControllerError``, naming the first bad value).
+        The sum of finite values is finite unless it overflows, so a finite sum of every checked
+        value passes at once; otherwise the named checks run, in order, and find the culprit
+        (or pass, after an overflow of finite values)."""
+        total = est.t_s + sum(est.eta[:6]) + sum(est.nu[:6])
+        if uhi is not None:
+            total += uhi[0] + uhi[1]
+        if draft is not None:
+            total += draft
+        if look_ahead is not None:
+            total += look_ahead[0] + look_ahead[1]
+        if cmd.target_depth_m is not None:
+            total += cmd.target_depth_m
+        for wp in cmd.return_waypoints_ne_m:
+            total += wp[0] + wp[1]
+        if math.isfinite(total) and (look_ahead is None or look_ahead[0] > 0.0):
+            return
+        self._check_named(tick, est, uhi, draft, look_ahead, cmd)
+
+    def _check_named(self, tick: int, est: Any, uhi: Any, draft: float | None, look_ahead: Any,
+                     cmd: MissionCommand) -> None:
         _finite("estimate.t_s", est.t_s, tick)
         eta_names = ["eta[0] (N)", "eta[1] (E)", "eta[2] (D)", "eta[3] (phi)", "eta[4] (theta)", "eta[5] (psi)"]
         nu_names = ["nu[0] (u)", "nu[1] (v)", "nu[2] (w)", "nu[3] (p)", "nu[4] (q)", "nu[5] (r)"]

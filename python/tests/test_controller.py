@@ -122,3 +122,16 @@ def test_non_finite_inputs_are_named():
     frame = codec.TYPES["SensorFrame"](0.0, [], None, None, None, None, None, None, None)
     with pytest.raises(U.ControllerError, match=r"controller tick 0: non-finite estimate.eta\[2\] \(D\) = NaN"):
         ctl.step_samples(0, est, frame, None)
+
+
+def test_the_fast_input_check_agrees_with_the_named_checks():
+    """The check's fast path (a finite sum passes) never hides a bad value: opposite
+    infinities that sum to NaN are still named, and finite values whose sum overflows pass."""
+    ctl = U.UhiController.from_scenario(load_scenario(REPO / "scenarios" / "thesis" / "uhi-general.toml"))
+    est = lambda eta: codec.TYPES["StateEstimate"](0.0, eta, (1.3, 0, 0, 0, 0, 0), [], None, None, False)
+    cmd = U.MissionCommand()
+    with pytest.raises(U.ControllerError, match=r"non-finite estimate.eta\[0\] \(N\) = inf"):
+        ctl.core._check(0, est((math.inf, -math.inf, 0, 0, 0, 0)), None, None, None, cmd)
+    ctl.core._check(0, est((1e308, 1e308, 0, 0, 0, 0)), None, None, None, cmd)
+    with pytest.raises(U.ControllerError, match=r"look_ahead.distance_m: 0.0 m: expected > 0 m"):
+        ctl.core._check(0, est((0, 0, 0, 0, 0, 0)), None, None, (0.0, 1.0), cmd)
