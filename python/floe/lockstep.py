@@ -95,18 +95,8 @@ class SampleStore:
 
     def gather(self, roster: Roster, inputs: Iterable[InputSpec], k: int) -> list[bytes | None] | None:
         """The payloads of `inputs` at tick `k`, or None while one is still missing."""
-        out: list[bytes | None] = []
-        for i in inputs:
-            src = roster.get(i.sender)
-            t = input_tick(k, src.every if src else 1, i.delayed)
-            if t is None:
-                out.append(None)
-                continue
-            v = self._by_input.get((i.sender, i.topic), {}).get(t)
-            if v is None:
-                return None
-            out.append(v)
-        return out
+        found = self.gather_ticks(roster, inputs, k)
+        return None if found is None else [f[0] if f is not None else None for f in found]
 
     def gather_ticks(self, roster: Roster, inputs: Iterable[InputSpec], k: int) -> list[tuple[bytes, int] | None] | None:
         """As :meth:`gather`, with the tick each payload was published at."""
