@@ -404,14 +404,14 @@ class ParticipantEngine:
             k = self.next_k
             payloads: list[bytes | None] = []
             decoded: dict[int, Any] = {}
-            for n, (i, f) in enumerate(zip(spec.inputs, found)):
+            for idx, (i, f) in enumerate(zip(spec.inputs, found)):
                 if f is None:
                     payloads.append(None)
                     continue
                 payloads.append(f[0])
                 v = self._decoded.get((i.sender, i.topic, f[1]), _NOT_DECODED)
                 if v is not _NOT_DECODED:
-                    decoded[n] = v
+                    decoded[idx] = v
             inputs = Inputs(spec.inputs, payloads, self._types, decoded)
             self.stepping = k
             try:

@@ -220,12 +220,15 @@ def test_inputs_are_decoded_on_arrival_and_the_cache_is_pruned_with_the_store():
         assert e.compute(r.step, r.publish) == 1
     assert [s for _, _, s in r.seen] == list(range(150))
     assert len(e._decoded) <= 2, e._decoded
-    e.on_event((SAMPLE, f"floe/{S}/src/value", env_bytes("src", "value", 150, b"\x01")))
+    e.on_event(sample("src", 150, 150))
+    e.on_event(sample("src", 151, 151))
+    assert e.compute(r.step, r.publish) == 2, "two ticks in one call are counted as two"
+    e.on_event((SAMPLE, f"floe/{S}/src/value", env_bytes("src", "value", 152, b"\x01")))
     assert len(e._decoded) <= 2
     raw_only = lambda tick, t, inputs: {"value": T.ChainValue(len(inputs.raw(0)), [], 0.0)}
     assert e.compute(raw_only, r.publish) == 1, "a step that does not decode it does not fail"
-    e.on_event((SAMPLE, f"floe/{S}/src/value", env_bytes("src", "value", 151, b"\x01")))
-    with pytest.raises(ParticipantFailed, match=r"failed at tick 151: input `src/value` does not decode"):
+    e.on_event((SAMPLE, f"floe/{S}/src/value", env_bytes("src", "value", 153, b"\x01")))
+    with pytest.raises(ParticipantFailed, match=r"failed at tick 153: input `src/value` does not decode"):
         e.compute(r.step, r.publish)
 
 
