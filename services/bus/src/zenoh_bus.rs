@@ -12,7 +12,8 @@
 //!    every input the roster prescribes for k has arrived, then publishes its outputs for k.
 //!    All lockstep traffic uses congestion control *Block* and express delivery. Samples are
 //!    keyed by tick, so repeats and late duplicates are harmless.
-//! 3. **Completion.** The clock subscribes to `floe/<s>/**`, completes ticks in order (a tick
+//! 3. **Completion.** The clock subscribes to the session's keys ([`clock_sample_keys`]: what
+//!    `floe/<s>/**` matches, declared once every member is ready), completes ticks in order (a tick
 //!    is complete when every scheduled participant published every declared output), feeds
 //!    them to the digest and the sinks, and ends the run at the last tick or after a tick that
 //!    carries FLAG_END_OF_RUN, by publishing a `Finished` grant. When the roster has observers
@@ -265,6 +266,26 @@ fn split_key<'a>(key: &'a str, session: &str) -> Option<(&'a str, &'a str)> {
         return None;
     }
     Some((name, topic))
+}
+
+/// What the clock subscribes to, once every member is ready: `floe/<s>` and `floe/<s>/*/**`,
+/// which between them match what `floe/<s>/**` matches (a test checks it), so the clock still
+/// sees every sample on the session's keys, a foreign one included.
+///
+/// Why not `floe/<s>/**` itself, declared at the start. Zenoh sends a `put` to its
+/// destinations in the order of the publisher's routing table: the resources matching the key
+/// in the order they entered the table (a breadth-first walk of the key tree for those present
+/// when the key's own resource was made, each later one appended), and the faces of each. Every
+/// process has a `floe/<s>/**` resource from the liveliness subscriptions of the join, and it
+/// is shallower than `floe/<s>/<name>/<topic>`, so with the clock's data subscription on it
+/// every participant sent the clock its copy first and its consumers theirs after: on a mesh
+/// the sender pays each receiver's wake-up in its `sendto` (≈ 21 µs on the 2-core VM,
+/// docs/performance.md), so each hop of the tick's critical path waited for one to the clock
+/// (seen with `strace -e sendto` on all five services). A resource no one else uses, declared
+/// after every member is ready, is appended behind the consumers' in every table: the clock's
+/// copy goes out last.
+pub fn clock_sample_keys(session: &str) -> [String; 2] {
+    [format!("floe/{session}"), format!("floe/{session}/*/**")]
 }
 
 fn subscribe(
@@ -1063,7 +1084,6 @@ fn clock_loop(
     roster.validate()?;
     let s = opts.session.as_str();
     let (tx, rx): (Sender<Event>, Receiver<Event>) = channel();
-    let _all = subscribe(&session, &format!("floe/{s}/**"), &tx)?;
     let _tokens = watch_tokens(&session, s, &tx)?;
     let observed = !roster.observers.is_empty();
     let bus = ClockBus {
@@ -1129,6 +1149,13 @@ fn clock_loop(
         }
     }
 
+    // Every member is ready, so every member's routing table holds its consumers'
+    // subscriptions: the clock's go in behind them (see `clock_sample_keys`), before the first
+    // grant on the same links.
+    let _all = clock_sample_keys(s)
+        .iter()
+        .map(|k| subscribe(&session, k, &tx))
+        .collect::<Result<Vec<_>, _>>()?;
     let window = cfg.window.max(1);
     let mut through = collector.final_tick.min(window - 1);
     bus.grant(through, cfg.dt_ns)?;
@@ -1302,6 +1329,40 @@ pub fn schema_of<T: BusSample>() -> String {
 
 #[cfg(test)]
 mod tests {
+    /// The clock's two key expressions match exactly the keys `floe/<s>/**` matches: the
+    /// session key itself, a member's key, and deeper and foreign keys, and nothing of another
+    /// session; and they share no resource with the member keys' subscribers or the liveliness
+    /// subscriptions (`floe/<s>/**`), so they enter each routing table last.
+    #[test]
+    fn clock_sample_keys_match_what_the_session_wildcard_matches() {
+        use zenoh::key_expr::KeyExpr;
+        let s = "a1b2";
+        let all = KeyExpr::try_from(format!("floe/{s}/**")).unwrap();
+        let keys = clock_sample_keys(s).map(|k| KeyExpr::try_from(k).unwrap());
+        for probe in [
+            format!("floe/{s}"),
+            format!("floe/{s}/plant"),
+            format!("floe/{s}/plant/truth"),
+            format!("floe/{s}/clock/step"),
+            format!("floe/{s}/intruder/x/y/z"),
+            format!("floe/{s}x/plant/truth"),
+            "floe/other/plant/truth".to_string(),
+            "floe".to_string(),
+            "elsewhere/a1b2/plant/truth".to_string(),
+        ] {
+            let k = KeyExpr::try_from(probe.clone()).unwrap();
+            assert_eq!(
+                keys.iter().any(|c| c.intersects(&k)),
+                all.intersects(&k),
+                "{probe}"
+            );
+        }
+        for k in &keys {
+            assert_ne!(k.as_str(), all.as_str());
+            assert!(!k.as_str().ends_with("/plant/truth"));
+        }
+    }
+
     use super::*;
 
     #[test]

@@ -206,8 +206,9 @@ pub struct ChainArgs {
     #[arg(long)]
     pub stop: Vec<Fault>,
     /// Publish hostile input from a foreign peer when the clock reaches a tick:
-    /// KIND[:PARTICIPANT]@TICK (kinds: garbage, truncated, version, foreign-session,
-    /// unknown-sender, mismatch, stale, flood).
+    /// KIND[:PARTICIPANT]@TICK (kinds: garbage, truncated, oversized, version, foreign-session,
+    /// unknown-sender, mismatch, stale, replay, flood, off-key; outcomes:
+    /// services/floe/src/inject.rs).
     #[arg(long)]
     pub inject: Vec<crate::inject::Injection>,
     /// Do not start this participant (the run must fail at the join timeout).

@@ -17,6 +17,7 @@
 //! | `stale` | an envelope for tick 0 on P/T | rejected, counted |
 //! | `replay` | the last real sample seen on P/T, published again (a duplicated, out-of-order tick) | rejected, counted |
 //! | `flood` | 2000 foreign-session and unknown-sender samples | rejected, counted; digest unchanged |
+//! | `off-key` | a valid envelope of P/T on the session key itself (`floe/<s>`) and one on a key deeper than a participant's (`floe/<s>/intruder/T/deep`) | rejected, counted |
 //!
 //! Every fatal kind ends the run naming P, T and the tick the clock was at; every rejected kind
 //! leaves the digest of the clean run unchanged.
@@ -39,6 +40,7 @@ pub const KINDS: &[&str] = &[
     "stale",
     "replay",
     "flood",
+    "off-key",
 ];
 
 /// One injection.
@@ -160,6 +162,11 @@ impl Injector {
 
     fn put(&mut self, participant: &str, topic: &str, bytes: Vec<u8>) {
         let key = format!("floe/{}/{participant}/{topic}", self.session_id);
+        self.put_on(key, bytes);
+    }
+
+    /// Publishes `bytes` on any key.
+    fn put_on(&mut self, key: String, bytes: Vec<u8>) {
         let _ = self
             .session
             .put(key, bytes)
@@ -240,6 +247,11 @@ impl Injector {
                         self.put(p, t, bytes(&envelope("another-session", p, t, tick + i)));
                         self.put("intruder", t, bytes(&envelope(&s, "intruder", t, tick + i)));
                     }
+                }
+                "off-key" => {
+                    let b = bytes(&envelope(&s, p, t, tick + 1));
+                    self.put_on(format!("floe/{s}"), b.clone());
+                    self.put_on(format!("floe/{s}/intruder/{t}/deep"), b);
                 }
                 _ => {}
             }

@@ -300,10 +300,12 @@ fn foreign_samples_are_counted_and_do_not_change_the_digest() {
         "stale@300",
         "--inject",
         "unknown-sender@400",
+        "--inject",
+        "off-key@500",
     ]);
     assert_eq!(digest(&r), clean);
     assert!(
-        samples_rejected(&r) >= 2003,
+        samples_rejected(&r) >= 2005,
         "rejected {}",
         samples_rejected(&r)
     );
