@@ -272,3 +272,41 @@ pub fn open_recorder(
         .map_err(|e| anyhow!("recorder: {e}"))?;
     Ok(if opened.live { r.with_live_viewer() } else { r })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The reader each output's sender writes to first (python/tests/test_roster.py checks the
+    /// same table against the Python roster), and the subscriptions that follow from it.
+    #[test]
+    fn first_readers_of_the_mission() {
+        let r = roster(vec![]);
+        assert_eq!(r.first_reader("plant", "truth"), Some("sensors"));
+        assert_eq!(r.first_reader("sensors", "measurements"), Some("estimator"));
+        assert_eq!(r.first_reader("estimator", "estimate"), Some("controller"));
+        assert_eq!(r.first_reader("controller", "command"), Some("plant"));
+        assert_eq!(r.first_reader("supervisor", "mission"), Some("controller"));
+        assert_eq!(r.first_reader("plant", "nothing"), None);
+        let sup = r.get("supervisor").unwrap();
+        let keys: Vec<String> = sup
+            .inputs
+            .iter()
+            .map(|i| floe_bus::zenoh_bus::input_subscription(&r, "s", "supervisor", i))
+            .collect();
+        assert_eq!(
+            keys,
+            [
+                "floe/s/plant/truth/**",
+                "floe/s/sensors/measurements/**",
+                "floe/s/estimator/estimate/**",
+                "floe/s/controller/command/**"
+            ]
+        );
+        let plant = r.get("plant").unwrap();
+        assert_eq!(
+            floe_bus::zenoh_bus::input_subscription(&r, "s", "plant", &plant.inputs[0]),
+            "floe/s/controller/command"
+        );
+    }
+}
