@@ -307,14 +307,8 @@ class ParticipantEngine:
 
     # -- keys -------------------------------------------------------------------------------
     def input_keys(self) -> list[str]:
-        """Every key expression the participant subscribes to: its inputs' keys (``<key>/**``
-        for an input it is not the first reader of, see :meth:`Roster.first_reader`) and the
-        clock's grants."""
-        keys = set()
-        for i in self.spec.inputs:
-            k = codec.key(self.session, i.sender, i.topic)
-            first = self.roster.first_reader(i.sender, i.topic) == self.name
-            keys.add(k if first else k + "/**")
+        """Every key the participant subscribes to (its inputs and the clock's grants)."""
+        keys = {codec.key(self.session, i.sender, i.topic) for i in self.spec.inputs}
         keys.add(codec.key(self.session, CLOCK, "step"))
         return sorted(keys)
 

@@ -149,31 +149,6 @@ class Roster:
         """The (sender, topic) pairs a complete tick `k` must contain, in causal order."""
         return [(p.name, t) for p in self.scheduled(k) for t in p.outputs]
 
-    def _heights(self) -> list[int]:
-        """Per participant, in roster order, the hops on the longest same-tick chain of readers
-        after it (0 when no one reads it within the tick)."""
-        n = len(self.participants)
-        h = [0] * n
-        for i in range(n - 1, -1, -1):
-            name = self.participants[i].name
-            for j in range(i + 1, n):
-                if any(not x.delayed and x.sender == name for x in self.participants[j].inputs):
-                    h[i] = max(h[i], h[j] + 1)
-        return h
-
-    def first_reader(self, sender: str, topic: str) -> str | None:
-        """The reader of `sender`'s `topic` that the run waits on most: the one with the longest
-        same-tick chain after it (the first in roster order on a tie); None when no one reads
-        it. It subscribes to the key itself and the other readers to ``<key>/**``, so that the
-        sender's Zenoh writes to it first (``Roster::first_reader`` in roster.rs, the same rule)."""
-        h = self._heights()
-        best: tuple[int, str] | None = None
-        for j, p in enumerate(self.participants):
-            if any(x.sender == sender and x.topic == topic for x in p.inputs):
-                if best is None or h[j] > best[0]:
-                    best = (h[j], p.name)
-        return best[1] if best else None
-
 
 def mission_roster(observers: tuple[str, ...] = ()) -> Roster:
     """The roster of a mission run (``roster()`` in ``services/floe/src/services.rs``). The

@@ -68,29 +68,6 @@ def test_subscribes_to_its_inputs_and_the_clock():
     assert engine().needed_alive() == {"src", "dst", "clock"}
 
 
-def test_readers_after_the_first_subscribe_below_the_key():
-    from floe.roster import mission_roster
-
-    sup = ParticipantEngine("supervisor", mission_roster(), S, DT_NS)
-    assert sup.input_keys() == [
-        f"floe/{S}/clock/step",
-        f"floe/{S}/controller/command/**",
-        f"floe/{S}/estimator/estimate/**",
-        f"floe/{S}/plant/truth/**",
-        f"floe/{S}/sensors/measurements/**",
-    ]
-    ctl = ParticipantEngine("controller", mission_roster(), S, DT_NS)
-    assert ctl.input_keys() == [
-        f"floe/{S}/clock/step",
-        f"floe/{S}/estimator/estimate",
-        f"floe/{S}/sensors/measurements/**",
-        f"floe/{S}/supervisor/mission",
-    ]
-    # A sample on a key below an input's (a foreign publisher's) is ignored, not an input.
-    ctl.on_sample(f"floe/{S}/sensors/measurements/deeper", b"\x00")
-    assert ctl.ignored == 1
-
-
 def test_a_tick_runs_once_granted_and_its_inputs_arrived():
     e, r = engine(), Recorder()
     e.on_event(sample("src", 0, 7))

@@ -41,17 +41,6 @@ def test_mission_roster_is_the_rust_one():
     mission_roster().validate()
 
 
-def test_first_readers_of_the_mission():
-    # The same table as `first_readers_of_the_mission` in services/floe/src/services.rs.
-    r = mission_roster()
-    assert r.first_reader("plant", "truth") == "sensors"
-    assert r.first_reader("sensors", "measurements") == "estimator"
-    assert r.first_reader("estimator", "estimate") == "controller"
-    assert r.first_reader("controller", "command") == "plant"
-    assert r.first_reader("supervisor", "mission") == "controller"
-    assert r.first_reader("plant", "nothing") is None
-
-
 def test_input_ticks_follow_the_roster_rule():
     # (k, sender every, delayed) -> tick read: ⌊k/d⌋·d same-tick, ⌊(k−1)/d⌋·d delayed, none at 0.
     table = [

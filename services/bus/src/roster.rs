@@ -157,46 +157,6 @@ impl Roster {
             .collect()
     }
 
-    /// For each participant, in roster order, the number of hops on the longest same-tick
-    /// chain of readers after it (0 when no one reads it within the tick). Same-tick readers
-    /// come later in the roster ([`Roster::validate`]), so one backward pass finds them.
-    fn heights(&self) -> Vec<usize> {
-        let n = self.participants.len();
-        let mut h = vec![0; n];
-        for i in (0..n).rev() {
-            let name = &self.participants[i].name;
-            for j in i + 1..n {
-                let reads = self.participants[j]
-                    .inputs
-                    .iter()
-                    .any(|x| !x.delayed && x.from == *name);
-                if reads {
-                    h[i] = h[i].max(h[j] + 1);
-                }
-            }
-        }
-        h
-    }
-
-    /// The reader of `from`'s `topic` that the run waits on most: the one with the longest
-    /// same-tick chain after it (a delayed reader counts its chain in the next tick), the
-    /// first in roster order on a tie; `None` when no one reads it. In the mission: the
-    /// sensors read the plant's truth first, the estimator the measurements, the controller
-    /// the estimate, the plant the command (it starts the next tick), the controller the
-    /// mission. The bus subscribes it to the key itself and the other readers to `<key>/**`,
-    /// so that the sender's Zenoh writes to it before them (`zenoh_bus::input_subscription`).
-    pub fn first_reader(&self, from: &str, topic: &str) -> Option<&str> {
-        let h = self.heights();
-        let mut best: Option<(usize, &str)> = None;
-        for (j, p) in self.participants.iter().enumerate() {
-            let reads = p.inputs.iter().any(|x| x.from == from && x.topic == topic);
-            if reads && best.is_none_or(|(bh, _)| h[j] > bh) {
-                best = Some((h[j], p.name.as_str()));
-            }
-        }
-        best.map(|(_, n)| n)
-    }
-
     /// Number of sequential hops on the longest same-tick chain plus the delayed edge that
     /// closes the loop (for the bus-floor benchmark).
     pub fn critical_hops(&self) -> usize {

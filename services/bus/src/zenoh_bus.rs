@@ -288,28 +288,6 @@ pub fn clock_sample_keys(session: &str) -> [String; 2] {
     [format!("floe/{session}"), format!("floe/{session}/*/**")]
 }
 
-/// The key expression participant `name` subscribes to for its input `i`: the input's key
-/// when `name` is its [`Roster::first_reader`], else `<key>/**` (the same samples, and those a
-/// foreign publisher puts on deeper keys, which the participant ignores as it ignores any
-/// sample whose key is not a participant's). Zenoh orders a `put`'s destinations by the
-/// resources of the publisher's routing table (see [`clock_sample_keys`]), and a key's
-/// resource comes before its `/**` child's, so the sender writes to the reader the run waits
-/// on before the others; with one resource for all, the order was that of a hash table of
-/// Zenoh's face ids, and the plant wrote its truth to the estimator before the sensors.
-pub fn input_subscription(
-    roster: &Roster,
-    session: &str,
-    name: &str,
-    i: &crate::InputSpec,
-) -> String {
-    let key = floe_schemas::key(session, &i.from, &i.topic);
-    if roster.first_reader(&i.from, &i.topic) == Some(name) {
-        key
-    } else {
-        format!("{key}/**")
-    }
-}
-
 fn subscribe(
     session: &zenoh::Session,
     key: &str,
@@ -578,7 +556,7 @@ pub fn run_participant(
     let mut keys: BTreeSet<String> = spec
         .inputs
         .iter()
-        .map(|i| input_subscription(roster, s, name, i))
+        .map(|i| floe_schemas::key(s, &i.from, &i.topic))
         .collect();
     keys.insert(floe_schemas::key(s, CLOCK, StepGrant::TOPIC));
     for k in &keys {
