@@ -1329,6 +1329,8 @@ pub fn schema_of<T: BusSample>() -> String {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     /// The clock's two key expressions match exactly the keys `floe/<s>/**` matches: the
     /// session key itself, a member's key, and deeper and foreign keys, and nothing of another
     /// session; and they share no resource with the member keys' subscribers or the liveliness
@@ -1362,8 +1364,6 @@ mod tests {
             assert!(!k.as_str().ends_with("/plant/truth"));
         }
     }
-
-    use super::*;
 
     #[test]
     fn activity_texts() {
