@@ -40,6 +40,7 @@ from floe.errors import (
 from floe.roster import InputSpec, ParticipantSpec, Roster, RosterError, input_tick
 
 __all__ = [
+    "BATCH_TOPIC",
     "CLOCK",
     "Offer",
     "SampleStore",
@@ -55,6 +56,9 @@ __all__ = [
 
 #: The name the clock uses on the bus.
 CLOCK = "clock"
+#: The topic on which a Rust member of a local run's mesh sends the clock its own samples,
+#: batched (``floe/<s>/<name>/batch``, an OutputBatch): the same samples again, for the clock.
+BATCH_TOPIC = "batch"
 #: Event kinds queued by the transport: ("sample", key, bytes) and ("token", key, present).
 SAMPLE = "sample"
 TOKEN = "token"

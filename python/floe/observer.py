@@ -31,7 +31,7 @@ import numpy as np
 
 from floe import codec
 from floe.bus import BusOptions, EventQueue, open_session
-from floe.lockstep import CLOCK, SAMPLE, Presence, split_key
+from floe.lockstep import BATCH_TOPIC, CLOCK, SAMPLE, Presence, split_key
 from floe.roster import Roster, mission_roster
 
 __all__ = ["Observer", "Record", "Tick", "flatten", "to_columns"]
@@ -264,6 +264,8 @@ class Observer:
             self.rejected += 1
             return None
         sender, topic = parts
+        if topic == BATCH_TOPIC and sender != CLOCK:
+            return None  # a mesh member's batch for the clock: its samples came here already
         try:
             env = codec.decode_envelope(data)
         except codec.CodecError:

@@ -7,7 +7,10 @@
    timeout; the error lists who is missing).
 2. **Ticks.** Compute tick k once the clock's :class:`StepGrant` allows it and every input the
    roster prescribes for k has arrived; publish the outputs in an envelope keyed by tick, with
-   congestion control *Block* and express delivery.
+   congestion control *Block* and express delivery. (A Rust member of a local run's mesh also
+   sends the clock its samples batched, on ``<name>/batch``, and keeps its single ``put``\ s from
+   the clock's link; this helper does not: the clock reads them from the keys, the
+   specification's other path.)
    A queryable on ``floe/<s>/<name>/status`` answers the clock's status query after a tick
    timeout: ``stepping tick k``, or ``waiting for tick k: …`` naming what is missing.
 3. **End.** Exit cleanly on a ``Finished`` grant once past its ``through_tick``; with

@@ -27,11 +27,14 @@ __all__ = [
     "mission_roster",
     "valid_name",
     "RESERVED",
+    "RESERVED_TOPICS",
     "SERVICES",
 ]
 
 #: Names the bus reserves for itself.
 RESERVED = ("clock", "floe")
+#: Topic names the bus uses on a participant's own keys (as the Rust roster's RESERVED_TOPICS).
+RESERVED_TOPICS = ("alive", "ready", "status", "batch")
 #: The mission's services in causal order.
 SERVICES = ("plant", "sensors", "estimator", "controller", "supervisor")
 
@@ -110,6 +113,11 @@ class Roster:
             for t in p.outputs:
                 if not valid_name(t):
                     raise RosterError(f"participant `{p.name}`: bad topic name `{t}`")
+                if t in RESERVED_TOPICS:
+                    raise RosterError(
+                        f"participant `{p.name}`: topic name `{t}` is the bus's own "
+                        f"(reserved: {', '.join(RESERVED_TOPICS)})"
+                    )
             for i in p.inputs:
                 src = by_name.get(i.sender)
                 if src is None:

@@ -218,6 +218,19 @@ class NamedValue:
     """Value."""
 
 @dataclass(slots=True)
+class OutputBatch:
+    """A member of a local run's mesh → clock, on `floe/<s>/<member>/batch`: the samples the
+    member published for consecutive ticks of its own (every `every`-th), each exactly as it
+    published it (`sender` is the member, `encoding` the Zenoh encoding it travelled with,
+    the payload unchanged). On a mesh a member's `put`s do not go to the clock one by one
+    (an egress rule of its Zenoh access control): the clock has them from these batches, one
+    delivery per batch instead of one per sample. A member sends one when it spans 16 ticks,
+    before it waits for a grant, and after 100 ms without events.
+    """
+    ticks: list[JournalTick]
+    """The member's ticks, ascending, each with the samples it published for it."""
+
+@dataclass(slots=True)
 class PlantTruth:
     """The true vehicle and environment state at tick k (plant service output, every tick)."""
     t_s: float
@@ -385,4 +398,4 @@ class Vec3Sample:
     value: tuple[float, ...]
     """The value (unit and frame given by the field that holds it)."""
 
-__all__ = ['AbortReason', 'AltitudeMode', 'ChainValue', 'ClockState', 'Collision', 'ControlOutput', 'Envelope', 'EventRecord', 'ImuSample', 'JournalSample', 'JournalTick', 'MissionPhase', 'MissionStatus', 'MpcDiagnostics', 'MpcStatus', 'NamedValue', 'PlantTruth', 'PositionFix', 'ScalarSample', 'SensorFrame', 'Severity', 'StateEstimate', 'StepGrant', 'TickJournal', 'TruthSubstep', 'UhiSample', 'Vec3Sample', 'FloeEnum']
+__all__ = ['AbortReason', 'AltitudeMode', 'ChainValue', 'ClockState', 'Collision', 'ControlOutput', 'Envelope', 'EventRecord', 'ImuSample', 'JournalSample', 'JournalTick', 'MissionPhase', 'MissionStatus', 'MpcDiagnostics', 'MpcStatus', 'NamedValue', 'OutputBatch', 'PlantTruth', 'PositionFix', 'ScalarSample', 'SensorFrame', 'Severity', 'StateEstimate', 'StepGrant', 'TickJournal', 'TruthSubstep', 'UhiSample', 'Vec3Sample', 'FloeEnum']

@@ -66,6 +66,9 @@ def test_invalid_rosters_name_the_problem():
         roster(a, a).validate()
     with pytest.raises(RosterError, match="clock"):
         roster(ParticipantSpec("clock", (), ("x",))).validate()
+    for t in ("alive", "ready", "status", "batch"):
+        with pytest.raises(RosterError, match=f"topic name `{t}` is the bus's own"):
+            roster(ParticipantSpec("a", (), (t,))).validate()
     roster(ParticipantSpec("b", (InputSpec("c", "y", delayed=True),), ("x",)), ParticipantSpec("c", (), ("y",))).validate()
 
 

@@ -201,6 +201,30 @@ pub fn tick_journal() -> TickJournal {
     }
 }
 
+/// A representative [`OutputBatch`]: a member's two ticks (the second with two samples, one
+/// carrying the end-of-run flag).
+pub fn output_batch() -> OutputBatch {
+    let sample = |flags| JournalSample {
+        sender: "chain0".into(),
+        topic: "value".into(),
+        encoding: "application/octet-stream;floe.ChainValue.v1".into(),
+        flags,
+        payload: bytes(&chain_value()),
+    };
+    OutputBatch {
+        ticks: vec![
+            JournalTick {
+                tick: 40,
+                samples: vec![sample(0)],
+            },
+            JournalTick {
+                tick: 41,
+                samples: vec![sample(0), sample(FLAG_END_OF_RUN)],
+            },
+        ],
+    }
+}
+
 /// A representative [`ChainValue`].
 pub fn chain_value() -> ChainValue {
     ChainValue {
@@ -234,6 +258,7 @@ pub fn all() -> Vec<(&'static str, Vec<u8>, Value)> {
         entry("MissionStatus", &mission_status()),
         entry("StepGrant", &step_grant()),
         entry("TickJournal", &tick_journal()),
+        entry("OutputBatch", &output_batch()),
         entry("ChainValue", &chain_value()),
         entry("Envelope", &envelope()),
     ]

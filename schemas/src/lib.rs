@@ -28,7 +28,9 @@ pub use codec::{
     decode, encode, encoding_schema, key, BusSample, CodecError, Envelope, FLAG_END_OF_RUN,
     MAX_SAMPLE_BYTES, SCHEMA_VERSION,
 };
-pub use samples::clock::{ClockState, JournalSample, JournalTick, StepGrant, TickJournal};
+pub use samples::clock::{
+    ClockState, JournalSample, JournalTick, OutputBatch, StepGrant, TickJournal,
+};
 pub use samples::common::{
     EventRecord, NamedValue, PositionFix, ScalarSample, Severity, Vec3Sample,
 };
@@ -88,6 +90,7 @@ pub fn description() -> SchemaDescription {
     MissionStatus::collect(&mut reg);
     StepGrant::collect(&mut reg);
     TickJournal::collect(&mut reg);
+    OutputBatch::collect(&mut reg);
     ChainValue::collect(&mut reg);
     SchemaDescription {
         schema_version: SCHEMA_VERSION,
@@ -113,6 +116,7 @@ pub fn description() -> SchemaDescription {
             sample_desc::<MissionStatus>(),
             sample_desc::<StepGrant>(),
             sample_desc::<TickJournal>(),
+            sample_desc::<OutputBatch>(),
             sample_desc::<ChainValue>(),
         ],
         types: reg,

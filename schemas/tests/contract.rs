@@ -59,6 +59,7 @@ fn golden_vectors_are_up_to_date_and_round_trip() {
             "MissionStatus" => rt::<MissionStatus>(&bytes),
             "StepGrant" => rt::<StepGrant>(&bytes),
             "TickJournal" => rt::<TickJournal>(&bytes),
+            "OutputBatch" => rt::<OutputBatch>(&bytes),
             "ChainValue" => rt::<ChainValue>(&bytes),
             "Envelope" => rt::<Envelope>(&bytes),
             other => panic!("golden vector {other} has no round-trip case"),

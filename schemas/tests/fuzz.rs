@@ -51,6 +51,7 @@ fn decode_as(name: &str, bytes: &[u8]) -> Result<Vec<u8>, CodecError> {
         "MissionStatus" => go::<MissionStatus>(bytes, "MissionStatus"),
         "StepGrant" => go::<StepGrant>(bytes, "StepGrant"),
         "TickJournal" => go::<TickJournal>(bytes, "TickJournal"),
+        "OutputBatch" => go::<OutputBatch>(bytes, "OutputBatch"),
         "ChainValue" => go::<ChainValue>(bytes, "ChainValue"),
         "Envelope" => Envelope::from_bytes(bytes).and_then(|e| e.to_bytes()),
         other => panic!("no decoder for {other}"),

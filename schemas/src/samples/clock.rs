@@ -1,4 +1,5 @@
-//! clock → every participant: the lockstep grant and the end of the run.
+//! clock → every participant: the lockstep grant and the end of the run; clock → observers:
+//! the journal of complete ticks; a member of a local run's mesh → clock: its batched samples.
 
 use crate::{codec::BusSample, schema_enum, schema_struct};
 
@@ -83,4 +84,26 @@ impl BusSample for TickJournal {
     const SENDER: &'static str = "clock";
     const TOPIC: &'static str = "ticks";
     const RATE: &'static str = "every 250 ticks or 50 ms of wall time";
+}
+
+schema_struct! {
+    /// A member of a local run's mesh → clock, on `floe/<s>/<member>/batch`: the samples the
+    /// member published for consecutive ticks of its own (every `every`-th), each exactly as it
+    /// published it (`sender` is the member, `encoding` the Zenoh encoding it travelled with,
+    /// the payload unchanged). On a mesh a member's `put`s do not go to the clock one by one
+    /// (an egress rule of its Zenoh access control): the clock has them from these batches,
+    /// one delivery per batch instead of one per sample. A member sends one when it spans 16
+    /// ticks, before it waits for a grant, and after 100 ms without events.
+    pub struct OutputBatch {
+        /// The member's ticks, ascending, each with the samples it published for it.
+        pub ticks: Vec<JournalTick>,
+    }
+}
+
+impl BusSample for OutputBatch {
+    const NAME: &'static str = "OutputBatch";
+    const SENDER: &'static str = "*";
+    const TOPIC: &'static str = "batch";
+    const RATE: &'static str =
+        "on a local run's mesh: every 16 ticks, before waiting for a grant, after 100 ms idle";
 }

@@ -191,6 +191,19 @@ impl Rejections {
     }
 }
 
+/// How the samples of a run reached the clock over Zenoh (in-process: all zero). Which path a
+/// sample takes does not change the digest; on a local run's mesh every Rust member's samples
+/// come batched ([`crate::BATCH_TOPIC`]), otherwise one by one.
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
+pub struct ClockDeliveries {
+    /// Samples that reached the clock one by one, on their own keys.
+    pub single: u64,
+    /// Members' batches (`OutputBatch`).
+    pub batches: u64,
+    /// Samples those batches carried.
+    pub batched: u64,
+}
+
 /// How a run ended, with what it produced up to then.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct RunSummary {
@@ -205,6 +218,8 @@ pub struct RunSummary {
     pub ended_by_flag: bool,
     /// Rejected foreign or repeated samples.
     pub rejections: Rejections,
+    /// How the clock received the samples (not part of the digest).
+    pub deliveries: ClockDeliveries,
     /// Wall time from the first grant to the last complete tick [s] (not deterministic; not
     /// part of the digest).
     pub ticks_wall_s: f64,
@@ -329,6 +344,7 @@ impl TickCollector {
             samples: self.digest.samples(),
             ended_by_flag: self.ended_by_flag,
             rejections: rejections.clone(),
+            deliveries: ClockDeliveries::default(),
             ticks_wall_s: self
                 .started
                 .map(|t| t.elapsed().as_secs_f64())

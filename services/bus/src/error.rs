@@ -62,6 +62,10 @@ pub enum BusError {
     },
     #[error("the clock ended the run: {0}")]
     ClockFailed(String),
+    /// The run was stopped from outside (a signal): the same words as [`BusError::ClockFailed`],
+    /// with the tick the run's complete ticks end at.
+    #[error("the clock ended the run: {reason} at tick {tick}")]
+    Interrupted { reason: String, tick: u64 },
     #[error("the clock disappeared at tick {tick}")]
     ClockLost { tick: u64 },
     #[error("zenoh: {0}")]

@@ -60,6 +60,10 @@ pub fn input_tick(k: u64, sender_every: u64, delayed: bool) -> Option<u64> {
 /// Names that the bus reserves for itself.
 pub const RESERVED: &[&str] = &["clock", "floe"];
 
+/// Topic names that the bus uses on a participant's own keys (`floe/<s>/<name>/<topic>`): the
+/// liveliness tokens, the status queryable and the batch a mesh member sends the clock.
+pub const RESERVED_TOPICS: &[&str] = &["alive", "ready", "status", "batch"];
+
 /// Checks a name is usable as a key-expression chunk.
 pub fn valid_name(name: &str) -> bool {
     !name.is_empty()
@@ -96,6 +100,13 @@ impl Roster {
             for t in &p.outputs {
                 if !valid_name(t) {
                     return bad(format!("participant `{}`: bad topic name `{t}`", p.name));
+                }
+                if RESERVED_TOPICS.contains(&t.as_str()) {
+                    return bad(format!(
+                        "participant `{}`: topic name `{t}` is the bus's own (reserved: {})",
+                        p.name,
+                        RESERVED_TOPICS.join(", ")
+                    ));
                 }
             }
             for i in &p.inputs {
@@ -178,5 +189,32 @@ impl Roster {
             .iter()
             .any(|p| p.inputs.iter().any(|i| i.delayed));
         depth.into_iter().max().unwrap_or(0) + usize::from(has_loop)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A participant cannot declare a topic the bus uses on its keys (the Python roster words
+    /// it the same: `python/tests/test_roster.py`).
+    #[test]
+    fn the_bus_topics_are_reserved() {
+        for t in RESERVED_TOPICS {
+            let r = Roster {
+                participants: vec![ParticipantSpec {
+                    name: "a".into(),
+                    every: 1,
+                    inputs: vec![],
+                    outputs: vec![t.to_string()],
+                }],
+                observers: vec![],
+            };
+            let e = r.validate().expect_err(t).to_string();
+            assert!(
+                e.contains(&format!("topic name `{t}` is the bus's own")),
+                "{e}"
+            );
+        }
     }
 }

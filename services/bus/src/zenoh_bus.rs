@@ -13,8 +13,13 @@
 //!    All lockstep traffic uses congestion control *Block* and express delivery. Samples are
 //!    keyed by tick, so repeats and late duplicates are harmless.
 //! 3. **Completion.** The clock subscribes to the session's keys ([`clock_sample_keys`]: what
-//!    `floe/<s>/**` matches, declared once every member is ready), completes ticks in order (a tick
-//!    is complete when every scheduled participant published every declared output), feeds
+//!    `floe/<s>/**` matches, declared once every member is ready). It takes a member's samples
+//!    either from those keys or, on a local run's mesh, from the member's batches
+//!    ([`BATCH_TOPIC`]: a Rust member's `put`s on its outputs do not go to the clock there, an
+//!    egress rule of its access control naming the clock's id [`mesh_clock_zid`]; the Python
+//!    helper does not batch, and the clock reads its samples from the keys). It completes ticks
+//!    in order (a tick is complete when every scheduled participant published every declared
+//!    output), feeds
 //!    them to the digest and the sinks, and ends the run at the last tick or after a tick that
 //!    carries FLAG_END_OF_RUN, by publishing a `Finished` grant. When the roster has observers
 //!    (the recorder), the clock also sends them every tick it completes in a [`TickJournal`]
@@ -55,7 +60,7 @@ use std::time::{Duration, Instant};
 
 use floe_schemas::{
     encode, encoding_schema, BusSample, ClockState, Envelope, JournalSample, JournalTick,
-    StepGrant, TickJournal, SCHEMA_VERSION,
+    OutputBatch, StepGrant, TickJournal, SCHEMA_VERSION,
 };
 use zenoh::bytes::Encoding;
 use zenoh::qos::CongestionControl;
@@ -63,8 +68,8 @@ use zenoh::sample::{Locality, SampleKind};
 use zenoh::Wait;
 
 use crate::{
-    BusError, Inputs, Offer, Participant, Rejections, Roster, RunSummary, SampleStore,
-    TickCollector, TickSample, TickSink,
+    BusError, ClockDeliveries, Inputs, Offer, Participant, Rejections, Roster, RunSummary,
+    SampleStore, TickCollector, TickSample, TickSink,
 };
 
 /// How a process reaches the bus.
@@ -130,6 +135,55 @@ fn zerr(e: impl std::fmt::Display) -> BusError {
 /// Opens a Zenoh session: peer mode on the loopback with multicast scouting off, unless a
 /// config file says otherwise.
 pub fn open_session(opts: &BusOptions) -> Result<zenoh::Session, BusError> {
+    open_session_as(opts, MeshRole::Other)
+}
+
+/// Opens the clock's session ([`open_session`]; on a mesh with the id
+/// [`mesh_clock_zid`], which the members' access control names).
+pub fn open_clock_session(opts: &BusOptions) -> Result<zenoh::Session, BusError> {
+    open_session_as(opts, MeshRole::Clock)
+}
+
+/// What a process is on a local run's mesh, for what its session adds to the config there.
+enum MeshRole<'a> {
+    /// The clock: its Zenoh id is [`mesh_clock_zid`].
+    Clock,
+    /// A member publishing these keys: an egress rule keeps its `put`s on them from the
+    /// clock's link (they reach the clock batched, [`BATCH_TOPIC`]).
+    Member(&'a [String]),
+    /// Anyone else (injectors, observers, benches): nothing added.
+    Other,
+}
+
+/// The Zenoh id of the clock of a local run's mesh for session `session`: 128 bits of
+/// SHA-256 over the session id, with the top bit set (so it is never zero and always 32
+/// lowercase hex digits, as Zenoh's config parses it). Every member derives it from the
+/// session id it was started with, so it can name the clock in its access control before it
+/// opens its session.
+pub fn mesh_clock_zid(session: &str) -> String {
+    use sha2::{Digest as _, Sha256};
+    let h = Sha256::digest(format!("floe clock of session {session}").as_bytes());
+    let mut b = [0u8; 16];
+    b.copy_from_slice(&h[..16]);
+    b[0] |= 0x80;
+    hex::encode(b)
+}
+
+/// The access control of a member of a mesh: its `put`s on `keys` do not go out on the link to
+/// the clock (the clock has them from its batches), while every other receiver, and every
+/// other message to the clock (tokens, batches, status replies), is untouched.
+fn member_acl(session: &str, keys: &[String]) -> String {
+    format!(
+        r#"{{"enabled": true, "default_permission": "allow",
+            "rules": [{{"id": "batched", "messages": ["put"], "flows": ["egress"], "permission": "deny", "key_exprs": {}}}],
+            "subjects": [{{"id": "clock", "zids": ["{}"]}}],
+            "policies": [{{"rules": ["batched"], "subjects": ["clock"]}}]}}"#,
+        json_list(keys),
+        mesh_clock_zid(session)
+    )
+}
+
+fn open_session_as(opts: &BusOptions, role: MeshRole) -> Result<zenoh::Session, BusError> {
     if opts.mesh && opts.zenoh_config.is_none() {
         one_zenoh_thread();
     }
@@ -153,6 +207,17 @@ pub fn open_session(opts: &BusOptions) -> Result<zenoh::Session, BusError> {
                     r#"{"period_init_ms": 20, "period_max_ms": 500, "period_increase_factor": 2}"#,
                 )
                 .map_err(zerr)?;
+                match role {
+                    MeshRole::Clock => {
+                        c.insert_json5("id", &format!("{:?}", mesh_clock_zid(&opts.session)))
+                            .map_err(zerr)?;
+                    }
+                    MeshRole::Member(keys) if !keys.is_empty() => {
+                        c.insert_json5("access_control", &member_acl(&opts.session, keys))
+                            .map_err(zerr)?;
+                    }
+                    _ => {}
+                }
             }
             let listen = if opts.listen.is_empty() {
                 vec!["tcp/127.0.0.1:0".to_string()]
@@ -486,6 +551,13 @@ fn query_status(session: &zenoh::Session, s: &str, timeout: Duration) -> BTreeMa
     out
 }
 
+/// The tick a participant's status says it is blocked before, and whether on an input (`waiting
+/// for tick k: … input …`, [`Activity::Blocked`]); `None` for any other status.
+fn blocked_at(status: &str) -> Option<(u64, bool)> {
+    let (k, what) = status.strip_prefix("waiting for tick ")?.split_once(':')?;
+    Some((k.parse().ok()?, what.contains(" input ")))
+}
+
 /// Picks the culprit of a tick timeout and orders the participants still missing after it.
 /// The culprit is, in this order of preference: a missing participant that did not answer the
 /// status query (frozen); any other participant that did not answer (frozen after its sample
@@ -549,8 +621,19 @@ pub fn run_participant(
         .get(name)
         .ok_or_else(|| BusError::Roster(format!("`{name}` is not a participant of this run")))?
         .clone();
-    let session = open_session(opts)?;
     let s = opts.session.as_str();
+    // On a mesh the clock gets this member's samples batched ([`BATCH_TOPIC`]), not one by one.
+    let batched = opts.mesh && opts.zenoh_config.is_none();
+    let output_keys: Vec<String> = spec
+        .outputs
+        .iter()
+        .map(|t| floe_schemas::key(s, name, t))
+        .collect();
+    let session = if batched {
+        open_session_as(opts, MeshRole::Member(&output_keys))?
+    } else {
+        open_session(opts)?
+    };
     let (tx, rx) = channel();
     let mut subs = Vec::new();
     let mut keys: BTreeSet<String> = spec
@@ -570,6 +653,22 @@ pub fn run_participant(
             declare_publisher(&session, floe_schemas::key(s, name, t), "ParticipantOutput")?,
         );
     }
+    let mut batch = if batched {
+        Some(Batcher {
+            publisher: declare_publisher(
+                &session,
+                floe_schemas::key(s, name, BATCH_TOPIC),
+                OutputBatch::NAME,
+            )?,
+            ticks: Vec::new(),
+            bytes: 0,
+            session_id: s.to_string(),
+            sender: name.to_string(),
+            dt_ns,
+        })
+    } else {
+        None
+    };
     let status = Arc::new(Mutex::new(Activity::Joining));
     let _status = declare_status(&session, floe_schemas::key(s, name, STATUS), status.clone())?;
     let _alive = session
@@ -666,10 +765,30 @@ pub fn run_participant(
                     });
                 }
                 publish_bytes(publisher, bytes, o.type_name)?;
+                if let Some(b) = &mut batch {
+                    b.add(
+                        next_k,
+                        JournalSample {
+                            sender: name.to_string(),
+                            topic: o.topic,
+                            encoding: encoding_of(o.type_name),
+                            flags: o.flags,
+                            payload: env.payload,
+                        },
+                    )?;
+                }
             }
             store.prune_before(next_k);
             ticks += 1;
             next_k += spec.every;
+        }
+        if let Some(b) = &mut batch {
+            // Out when it spans BATCH_TICKS, or when this member is about to wait for a grant
+            // (the clock grants on the ticks it completes, so it must have them).
+            let blocked = grant.as_ref().is_none_or(|g| next_k > g.through_tick);
+            if b.spans(next_k) >= BATCH_TICKS || (blocked && !b.ticks.is_empty()) {
+                b.flush()?;
+            }
         }
         if let Some(g) = &grant {
             match g.state {
@@ -688,7 +807,12 @@ pub fn run_participant(
             None => match rx.recv_timeout(Duration::from_millis(100)) {
                 Ok(ev) => ev,
                 Err(RecvTimeoutError::Timeout) => {
-                    // Blocked for a while: say on what, for the clock's status query.
+                    // Blocked for a while: the clock gets what this member computed (so a
+                    // failing run records it) ...
+                    if let Some(b) = &mut batch {
+                        b.flush()?;
+                    }
+                    // ... and the status says on what, for the clock's status query.
                     let granted = grant.as_ref().is_some_and(|g| next_k <= g.through_tick);
                     let missing = store.missing(roster, &spec.inputs, next_k);
                     set_activity(
@@ -721,6 +845,11 @@ pub fn run_participant(
                 if let Some(gone) = presence.apply(s, &key, present) {
                     if gone == CLOCK {
                         return Err(BusError::ClockLost { tick: next_k });
+                    }
+                    // A member is gone and the run will fail: the clock gets what this one
+                    // computed, so the run's record keeps every tick the others finished.
+                    if let Some(b) = &mut batch {
+                        b.flush()?;
                     }
                 }
             }
@@ -771,6 +900,86 @@ pub fn run_participant(
     }
 }
 
+/// The topic on which a member of a mesh sends the clock its own samples, batched:
+/// `floe/<s>/<name>/batch`, an [`OutputBatch`] of its consecutive ticks (each with the samples
+/// it published for that tick, exactly as published). The member's `put`s on its
+/// output keys do not go out on the clock's link (an egress rule of its access control,
+/// naming [`mesh_clock_zid`]), so the clock has one delivery per batch instead of one per
+/// sample. A member sends a batch when it spans [`BATCH_TICKS`], when it is about to wait for
+/// a grant, and when it has waited 100 ms for anything. Off a mesh (a router, a config file)
+/// and for the Python helper nothing is batched: the clock subscribes to every key and takes
+/// samples from either path, keyed by tick, so the two never disagree.
+pub const BATCH_TOPIC: &str = OutputBatch::TOPIC;
+
+/// A member's batch goes out once it spans this many ticks (a quarter of [`GRANT_WINDOW`]: the
+/// clock completes ticks and grants on them while the members still have ticks granted).
+pub const BATCH_TICKS: u64 = 16;
+
+/// What a member of a mesh sends the clock ([`BATCH_TOPIC`]).
+struct Batcher<'a> {
+    publisher: zenoh::pubsub::Publisher<'a>,
+    ticks: Vec<JournalTick>,
+    bytes: usize,
+    session_id: String,
+    sender: String,
+    dt_ns: u64,
+}
+
+impl Batcher<'_> {
+    /// How many ticks the batch spans once tick `next` is computed (0 when empty).
+    fn spans(&self, next: u64) -> u64 {
+        self.ticks.first().map_or(0, |t| next - t.tick)
+    }
+
+    fn add(&mut self, tick: u64, sample: JournalSample) -> Result<(), BusError> {
+        let size = sample.payload.len()
+            + sample.sender.len()
+            + sample.topic.len()
+            + sample.encoding.len()
+            + JOURNAL_SAMPLE_OVERHEAD;
+        if self.bytes + size > JOURNAL_MAX_BYTES {
+            self.flush()?;
+        }
+        self.bytes += size;
+        match self.ticks.last_mut() {
+            Some(t) if t.tick == tick => t.samples.push(sample),
+            _ => self.ticks.push(JournalTick {
+                tick,
+                samples: vec![sample],
+            }),
+        }
+        Ok(())
+    }
+
+    fn flush(&mut self) -> Result<(), BusError> {
+        let Some(last) = self.ticks.last().map(|t| t.tick) else {
+            return Ok(());
+        };
+        let batch = OutputBatch {
+            ticks: std::mem::take(&mut self.ticks),
+        };
+        self.bytes = 0;
+        let env = Envelope {
+            schema_version: SCHEMA_VERSION,
+            session: self.session_id.clone(),
+            sender: self.sender.clone(),
+            topic: BATCH_TOPIC.into(),
+            tick: last,
+            sim_time_ns: last * self.dt_ns,
+            flags: 0,
+            payload: encode(&batch).map_err(|e| BusError::Zenoh(e.to_string()))?,
+        };
+        publish_envelope(&self.publisher, &env, OutputBatch::NAME)
+    }
+}
+
+/// The Zenoh encoding a sample of type `type_name` travels with, as a receiver reads it.
+fn encoding_of(type_name: &str) -> String {
+    Encoding::APPLICATION_OCTET_STREAM
+        .with_schema(encoding_schema(type_name))
+        .to_string()
+}
+
 /// How long the clock keeps reading after it lost a participant before it reports the loss
 /// (a bad sample found in that time is reported instead: it is the cause).
 pub const LOSS_GRACE: Duration = Duration::from_millis(300);
@@ -819,7 +1028,7 @@ pub fn run_clock(
     sink: &mut dyn TickSink,
     watchdog: &mut dyn Watchdog,
 ) -> Result<RunSummary, (BusError, RunSummary)> {
-    match open_session(opts) {
+    match open_clock_session(opts) {
         Ok(session) => run_clock_on(session, opts, roster, cfg, sink, watchdog),
         Err(e) => Err((e, empty_summary(cfg))),
     }
@@ -844,6 +1053,7 @@ pub fn run_clock_on(
 ) -> Result<RunSummary, (BusError, RunSummary)> {
     let mut rej = Rejections::default();
     let mut collector = TickCollector::new(cfg.last_tick, cfg.dt_ns);
+    let mut deliveries = ClockDeliveries::default();
     let result = clock_loop(
         session,
         opts,
@@ -852,9 +1062,10 @@ pub fn run_clock_on(
         sink,
         watchdog,
         &mut collector,
-        &mut rej,
+        (&mut rej, &mut deliveries),
     );
-    let summary = collector.summary(&rej);
+    let mut summary = collector.summary(&rej);
+    summary.deliveries = deliveries;
     match result {
         Ok(()) => Ok(summary),
         Err(e) => Err((e, summary)),
@@ -1079,7 +1290,7 @@ fn clock_loop(
     sink: &mut dyn TickSink,
     watchdog: &mut dyn Watchdog,
     collector: &mut TickCollector,
-    rej: &mut Rejections,
+    (rej, deliveries): (&mut Rejections, &mut ClockDeliveries),
 ) -> Result<(), BusError> {
     roster.validate()?;
     let s = opts.session.as_str();
@@ -1178,7 +1389,14 @@ fn clock_loop(
     while !collector.finished() {
         if let Some((_, at)) = &loss {
             if at.elapsed() >= LOSS_GRACE {
-                let (e, _) = loss.take().expect("a pending loss");
+                let (mut e, _) = loss.take().expect("a pending loss");
+                // The run stopped where the ticks completed in the grace end.
+                if let BusError::LostLiveliness { tick, .. }
+                | BusError::Exited { tick, .. }
+                | BusError::Interrupted { tick, .. } = &mut e
+                {
+                    *tick = collector.next;
+                }
                 return fail(&bus, &mut sink, e, collector.next);
             }
         } else if last_watch.elapsed() >= Duration::from_millis(50) {
@@ -1199,6 +1417,26 @@ fn clock_loop(
             let status = query_status(&session, s, STATUS_QUERY_TIMEOUT.min(opts.tick_timeout));
             let everyone: Vec<String> =
                 roster.participants.iter().map(|p| p.name.clone()).collect();
+            // On a mesh the clock's view lags the members' by the batches they still hold (a
+            // frozen member cannot send its last one): the run stalled at the first tick a
+            // member says it is blocked on an input for, and the members blocked at that tick
+            // wait on the culprit too, whether the clock misses them or not. The error still
+            // names the clock's first incomplete tick, where the run's record ends.
+            let blocked: Vec<(&String, u64, bool)> = everyone
+                .iter()
+                .filter_map(|n| {
+                    let (k, on_input) = blocked_at(status.get(n)?)?;
+                    Some((n, k, on_input))
+                })
+                .collect();
+            if let Some(stalled) = blocked.iter().filter(|b| b.2).map(|b| b.1).min() {
+                for (n, k, _) in &blocked {
+                    if *k <= stalled && !names.contains(n) {
+                        names.push((*n).clone());
+                    }
+                }
+            }
+            names.sort_by_key(|n| everyone.iter().position(|e| e == n));
             let ranked = rank_missing(&everyone, &names, &status);
             let mut ranked = ranked.into_iter();
             let (participant, detail) = ranked.next().unwrap_or_default();
@@ -1262,34 +1500,82 @@ fn clock_loop(
                     rej.foreign_session += 1;
                     continue;
                 }
-                if env.sender != sender
-                    || env.topic != topic
-                    || !spec.outputs.iter().any(|t| t == topic)
-                {
+                if env.sender != sender || env.topic != topic {
                     rej.mismatched_key += 1;
                     continue;
                 }
-                if env.tick > through {
-                    rej.ahead_of_grant += 1;
-                    continue;
-                }
-                let sample = TickSample {
-                    sender: sender.to_string(),
-                    topic: topic.to_string(),
-                    encoding,
-                    flags: env.flags,
-                    payload: env.payload,
+                // One sample, or a member's batch of them (BATCH_TOPIC).
+                let samples: Vec<(u64, TickSample)> = if topic == BATCH_TOPIC {
+                    let batch: OutputBatch = match env.open() {
+                        Ok(b) => b,
+                        Err(error) => {
+                            let e = BusError::BadSample {
+                                sender: sender.to_string(),
+                                topic: topic.to_string(),
+                                tick: collector.next,
+                                error,
+                            };
+                            return fail(&bus, &mut sink, e, collector.next);
+                        }
+                    };
+                    deliveries.batches += 1;
+                    let mut v = Vec::new();
+                    for t in batch.ticks {
+                        for js in t.samples {
+                            v.push((
+                                t.tick,
+                                TickSample {
+                                    sender: js.sender,
+                                    topic: js.topic,
+                                    encoding: js.encoding,
+                                    flags: js.flags,
+                                    payload: js.payload,
+                                },
+                            ));
+                        }
+                    }
+                    deliveries.batched += v.len() as u64;
+                    v
+                } else {
+                    deliveries.single += 1;
+                    vec![(
+                        env.tick,
+                        TickSample {
+                            sender: sender.to_string(),
+                            topic: topic.to_string(),
+                            encoding,
+                            flags: env.flags,
+                            payload: env.payload,
+                        },
+                    )]
                 };
-                match collector.add(env.tick, sample) {
-                    Ok(Offer::Kept) => {}
-                    Ok(Offer::Duplicate) => rej.duplicates += 1,
-                    Ok(Offer::Stale) => rej.stale += 1,
-                    Err(e) => return fail(&bus, &mut sink, e, collector.next),
+                for (tick, sample) in samples {
+                    if sample.sender != sender || !spec.outputs.contains(&sample.topic) {
+                        rej.mismatched_key += 1;
+                        continue;
+                    }
+                    if tick > through {
+                        rej.ahead_of_grant += 1;
+                        continue;
+                    }
+                    match collector.add(tick, sample) {
+                        Ok(Offer::Kept) => {}
+                        Ok(Offer::Duplicate) => rej.duplicates += 1,
+                        Ok(Offer::Stale) => rej.stale += 1,
+                        Err(e) => return fail(&bus, &mut sink, e, collector.next),
+                    }
                 }
-                if loss.is_none() && collector.complete(roster, &mut sink) > 0 {
+                // During a loss's grace the ticks the others finished still complete (on a
+                // mesh their batches come then: a member sends what it holds as soon as it sees
+                // a member's `alive` token go), so the run keeps every tick that was computed;
+                // no grant goes out.
+                if collector.complete(roster, &mut sink) > 0 {
                     last_progress = Instant::now();
                     if sink.due() {
                         bus.send_journal(&mut sink, cfg.dt_ns, None)?;
+                    }
+                    if loss.is_some() {
+                        continue;
                     }
                     let want = collector.final_tick.min(collector.next + window - 1);
                     if collector.finished() {
@@ -1330,6 +1616,30 @@ pub fn schema_of<T: BusSample>() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The clock's mesh id is what Zenoh's config takes as an id (32 lowercase hex digits, not
+    /// zero), the same for a session every time and another for another session; a member's
+    /// access control with it is a valid Zenoh config.
+    #[test]
+    fn the_mesh_clock_id_and_the_member_access_control_are_valid_zenoh_config() {
+        let a = mesh_clock_zid("run-1");
+        assert_eq!(a, mesh_clock_zid("run-1"));
+        assert_ne!(a, mesh_clock_zid("run-2"));
+        assert_eq!(a.len(), 32);
+        assert!(a
+            .chars()
+            .all(|c| c.is_ascii_hexdigit() && !c.is_ascii_uppercase()));
+        let mut c = zenoh::Config::default();
+        c.insert_json5("id", &format!("{a:?}")).expect("an id");
+        let keys = vec![
+            floe_schemas::key("run-1", "plant", "truth"),
+            floe_schemas::key("run-1", "plant", "extra"),
+        ];
+        let acl = member_acl("run-1", &keys);
+        c.insert_json5("access_control", &acl)
+            .unwrap_or_else(|e| panic!("{e}: {acl}"));
+        assert!(acl.contains(&a) && acl.contains("floe/run-1/plant/truth"));
+    }
 
     /// The clock's two key expressions match exactly the keys `floe/<s>/**` matches: the
     /// session key itself, a member's key, and deeper and foreign keys, and nothing of another
@@ -1386,6 +1696,26 @@ mod tests {
             blocked(false, &[]).to_string(),
             "waiting for tick 7: the clock's grant"
         );
+    }
+
+    #[test]
+    fn a_blocked_status_gives_its_tick_and_whether_on_an_input() {
+        let text = |a: Activity| a.to_string();
+        let on_input = Activity::Blocked {
+            tick: 431,
+            granted: true,
+            missing: vec!["chain1/value".into()],
+        };
+        assert_eq!(blocked_at(&text(on_input)), Some((431, true)));
+        let on_grant = Activity::Blocked {
+            tick: 480,
+            granted: false,
+            missing: vec![],
+        };
+        assert_eq!(blocked_at(&text(on_grant)), Some((480, false)));
+        assert_eq!(blocked_at(&text(Activity::Stepping(7))), None);
+        assert_eq!(blocked_at(&text(Activity::Waiting(7))), None);
+        assert_eq!(blocked_at("waiting for tick x: input a/b"), None);
     }
 
     #[test]

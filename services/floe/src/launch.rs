@@ -273,7 +273,7 @@ pub fn open_clock_session(
         let dir = SocketDir::create().map_err(|e| BusError::Zenoh(e.to_string()))?;
         bus.listen = vec![dir.endpoint(floe_bus::CLOCK)];
         bus.mesh = bus.loopback.mesh();
-        return match floe_bus::open_session(&bus.options(session)) {
+        return match floe_bus::open_clock_session(&bus.options(session)) {
             Ok(z) => Ok((z, Some(dir))),
             Err(e) => {
                 let e = format!("the clock could not listen on {}: {e}", bus.listen[0]);
@@ -482,7 +482,7 @@ impl Drop for Children {
 impl Watchdog for Children {
     fn check(&mut self, tick: u64) -> Option<BusError> {
         if let Some(reason) = interrupt_reason() {
-            return Some(BusError::ClockFailed(format!("{reason} at tick {tick}")));
+            return Some(BusError::Interrupted { reason, tick });
         }
         if let Some(inj) = &mut self.injector {
             inj.at(tick);

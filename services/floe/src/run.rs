@@ -1024,6 +1024,7 @@ fn run_inner(a: RunArgs) -> Result<i32> {
         "wall_time_s": wall,
         "real_time_factor": sim_s / wall.max(1e-9),
         "rejected_samples": summary.rejections,
+        "clock_deliveries": summary.deliveries,
         "waypoints_reached": m.waypoints_reached,
         "waypoints_total": s.controller.los.waypoints_ne_m.len(),
         "collisions": m.collisions,

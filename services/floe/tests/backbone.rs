@@ -141,6 +141,47 @@ fn a_sample_too_large_for_the_mesh_is_refused_by_its_sender() {
     assert_eq!(digest(&chain(&batched)), digest(&chain(&inproc)));
 }
 
+/// On the default mesh the clock gets every member's samples in batches (`OutputBatch`), none
+/// one by one (the members' access control keeps their single `put`s from the clock's link),
+/// and a batch carries many; off the mesh every sample comes one by one. The digest is the same.
+#[test]
+fn on_the_mesh_the_clock_gets_the_samples_batched() {
+    let _g = ZENOH.lock().unwrap_or_else(|e| e.into_inner());
+    let run = |loopback: &str| -> serde_json::Value {
+        let r = chain(&[
+            "--ticks",
+            "1000",
+            "--seed",
+            "5",
+            "--loopback",
+            loopback,
+            "--json",
+        ]);
+        assert_eq!(r.code, 0, "--loopback {loopback}: {}", r.stderr);
+        serde_json::from_str(r.stdout.lines().last().unwrap_or_default())
+            .unwrap_or_else(|e| panic!("--loopback {loopback}: {e}: {}", r.stdout))
+    };
+    let mesh = run("unix");
+    let plain = run("unix-batched");
+    let n = |v: &serde_json::Value, path: &str| -> u64 {
+        v.pointer(path)
+            .and_then(|x| x.as_u64())
+            .unwrap_or_else(|| panic!("no {path} in {v}"))
+    };
+    assert_eq!(n(&mesh, "/samples"), 5000, "{mesh}");
+    assert_eq!(n(&mesh, "/deliveries/single"), 0, "{mesh}");
+    assert_eq!(n(&mesh, "/deliveries/batched"), 5000, "{mesh}");
+    let batches = n(&mesh, "/deliveries/batches");
+    assert!(
+        batches > 0 && batches * 4 <= 5000,
+        "{batches} batches for 5000 samples: {mesh}"
+    );
+    assert_eq!(n(&mesh, "/rejections/duplicates"), 0, "{mesh}");
+    assert_eq!(n(&plain, "/deliveries/single"), 5000, "{plain}");
+    assert_eq!(n(&plain, "/deliveries/batches"), 0, "{plain}");
+    assert_eq!(mesh["digest"], plain["digest"]);
+}
+
 #[test]
 fn multi_rate_roster_is_deterministic_across_transports() {
     let _g = ZENOH.lock().unwrap_or_else(|e| e.into_inner());
