@@ -38,11 +38,17 @@
 //!    `stepping tick k` (hung in its own code) and of those that answer which inputs they
 //!    still wait for. A sample can reach the clock and not a peer when its sender is frozen
 //!    mid-publication, so the frozen one need not be missing at the clock, and the clock's
-//!    own view of who has its inputs cannot tell it from the blocked ones. A lost participant
-//!    is reported after [`LOSS_GRACE`] (300 ms) in which no tick completes, so that when it
-//!    died of a bad sample that reaches the clock later (a large one), the bad sample is what
-//!    the run reports. Samples from unknown senders, other sessions, or mismatched keys are
-//!    rejected and counted, never used.
+//!    own view of who has its inputs cannot tell it from the blocked ones. On a mesh the
+//!    clock's view also lags by the batches the members hold, so the members that say they
+//!    are blocked at the stalled tick are listed too; the error names the clock's first
+//!    incomplete tick, where the run's record ends. A lost participant is reported after
+//!    [`LOSS_GRACE`] (300 ms), in which no grant goes out but ticks still complete (the
+//!    others send their batches as soon as they see a member's `alive` token go), so that
+//!    when it died of a bad sample that reaches the clock later (a large one), the bad sample
+//!    is what the run reports, and the record keeps what the others finished. A member killed
+//!    on a mesh takes its unsent batch with it: the record ends at most [`BATCH_TICKS`]
+//!    before the tick it died at. Samples from unknown senders, other sessions, or mismatched
+//!    keys are rejected and counted, never used.
 //! 5. **Links.** A local run's processes are either a mesh ([`BusOptions::mesh`], `floe run`'s
 //!    default: each process connects to the clock and to every process started before it,
 //!    gossip off, Zenoh's low-latency transport, so every message must fit in
