@@ -1490,17 +1490,16 @@ fn clock_loop(
                     rej.unknown_sender += 1;
                     continue;
                 };
+                let now = collector.next;
+                let bad = |error| BusError::BadSample {
+                    sender: sender.to_string(),
+                    topic: topic.to_string(),
+                    tick: now,
+                    error,
+                };
                 let env = match Envelope::from_bytes(&bytes) {
                     Ok(env) => env,
-                    Err(error) => {
-                        let e = BusError::BadSample {
-                            sender: sender.to_string(),
-                            topic: topic.to_string(),
-                            tick: collector.next,
-                            error,
-                        };
-                        return fail(&bus, &mut sink, e, collector.next);
-                    }
+                    Err(error) => return fail(&bus, &mut sink, bad(error), now),
                 };
                 if env.session != s {
                     rej.foreign_session += 1;
@@ -1514,15 +1513,7 @@ fn clock_loop(
                 let samples: Vec<(u64, TickSample)> = if topic == BATCH_TOPIC {
                     let batch: OutputBatch = match env.open() {
                         Ok(b) => b,
-                        Err(error) => {
-                            let e = BusError::BadSample {
-                                sender: sender.to_string(),
-                                topic: topic.to_string(),
-                                tick: collector.next,
-                                error,
-                            };
-                            return fail(&bus, &mut sink, e, collector.next);
-                        }
+                        Err(error) => return fail(&bus, &mut sink, bad(error), now),
                     };
                     deliveries.batches += 1;
                     let mut v = Vec::new();

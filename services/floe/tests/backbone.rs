@@ -305,6 +305,12 @@ fn bad_samples_on_a_participant_topic_are_typed_errors() {
             "bad sample from `chain1` on topic `value` at tick",
             "schema version 2",
         ),
+        // The key a member's batches reach the clock on (only the clock reads it).
+        (
+            "truncated:chain2/batch@200",
+            "bad sample from `chain2` on topic `batch` at tick",
+            "truncated",
+        ),
     ];
     for (inj, want, detail) in cases {
         let r = chain(&["--ticks", "100000", "--inject", inj]);
