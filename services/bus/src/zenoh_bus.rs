@@ -668,6 +668,7 @@ pub fn run_participant(
             )?,
             ticks: Vec::new(),
             bytes: 0,
+            encodings: Vec::new(),
             session_id: s.to_string(),
             sender: name.to_string(),
             dt_ns,
@@ -772,12 +773,13 @@ pub fn run_participant(
                 }
                 publish_bytes(publisher, bytes, o.type_name)?;
                 if let Some(b) = &mut batch {
+                    let encoding = b.encoding(o.type_name);
                     b.add(
                         next_k,
                         JournalSample {
                             sender: name.to_string(),
                             topic: o.topic,
-                            encoding: encoding_of(o.type_name),
+                            encoding,
                             flags: o.flags,
                             payload: env.payload,
                         },
@@ -926,12 +928,24 @@ struct Batcher<'a> {
     publisher: zenoh::pubsub::Publisher<'a>,
     ticks: Vec<JournalTick>,
     bytes: usize,
+    /// The Zenoh encoding string of each sample type this member published (made once).
+    encodings: Vec<(&'static str, String)>,
     session_id: String,
     sender: String,
     dt_ns: u64,
 }
 
 impl Batcher<'_> {
+    /// The encoding a sample of `type_name` travelled with, as the clock would read it.
+    fn encoding(&mut self, type_name: &'static str) -> String {
+        if let Some((_, e)) = self.encodings.iter().find(|(t, _)| *t == type_name) {
+            return e.clone();
+        }
+        let e = encoding_of(type_name);
+        self.encodings.push((type_name, e.clone()));
+        e
+    }
+
     /// How many ticks the batch spans once tick `next` is computed (0 when empty).
     fn spans(&self, next: u64) -> u64 {
         self.ticks.first().map_or(0, |t| next - t.tick)
