@@ -15,6 +15,7 @@ mod scenario;
 mod services;
 mod sweep;
 mod testkit_cmd;
+mod writer_thread;
 
 /// mimalloc instead of glibc's malloc (see docs/performance.md).
 #[global_allocator]

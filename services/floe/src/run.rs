@@ -17,6 +17,7 @@ use crate::cli::{new_session_id, BusArgs};
 use crate::launch::{open_clock_session, spawn_command, spawn_floe, Children, Fault, SocketDir};
 use crate::scenario::Scenario;
 use crate::services::{self, ViewerArgs, SERVICES};
+use crate::writer_thread::WriterThread;
 
 /// Options of `floe run`.
 #[derive(clap::Args, Clone, Debug)]
@@ -401,7 +402,7 @@ impl TickSink for RecorderThread {
 
 /// The run's sinks: the run directory's files, then the recorder (if any).
 struct Sinks<'a> {
-    writer: &'a mut RunWriter,
+    writer: &'a mut dyn TickSink,
     recorder: Option<&'a mut RecorderThread>,
 }
 
@@ -416,6 +417,15 @@ impl TickSink for Sinks<'_> {
     fn stop(&self) -> Option<String> {
         self.writer.stop()
     }
+}
+
+/// One sample of a tick as the [`RunWriter`] reads it: its `participant/topic` key, its
+/// encoding string and its payload.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SampleRef<'a> {
+    pub key: &'a str,
+    pub encoding: &'a str,
+    pub payload: &'a [u8],
 }
 
 /// Collects the run's products tick by tick.
@@ -636,11 +646,12 @@ impl RunWriter {
         let _ = files.timeseries.write_all(line.as_bytes());
     }
 
-    fn absorb(&mut self, tick: u64, samples: &TickSamples) -> Result<()> {
+    /// `samples` in key order, as a [`TickSamples`] map iterates them.
+    fn absorb(&mut self, tick: u64, samples: &[SampleRef<'_>]) -> Result<()> {
         if let Some(files) = &mut self.files {
-            for (key, s) in samples {
+            for s in samples {
                 let _ = files.buslog.write_all(&tick.to_le_bytes());
-                for part in [key.as_bytes(), s.encoding.as_bytes(), &s.payload] {
+                for part in [s.key.as_bytes(), s.encoding.as_bytes(), s.payload] {
                     let _ = files.buslog.write_all(&(part.len() as u64).to_le_bytes());
                     let _ = files.buslog.write_all(part);
                 }
@@ -648,9 +659,10 @@ impl RunWriter {
         }
         let get = |k: &str| {
             samples
-                .get(k)
-                .map(|s| s.payload.as_slice())
-                .context(format!("tick {tick}: no {k}"))
+                .iter()
+                .find(|s| s.key == k)
+                .map(|s| s.payload)
+                .with_context(|| format!("tick {tick}: no {k}"))
         };
         let t: PlantTruth = decode(get("plant/truth")?, "PlantTruth")?;
         let fr: SensorFrame = decode(get("sensors/measurements")?, "SensorFrame")?;
@@ -732,6 +744,22 @@ impl TickSink for RunWriter {
     }
 
     fn on_tick(&mut self, tick: u64, _sim_time_ns: u64, samples: &TickSamples) {
+        let refs: Vec<SampleRef<'_>> = samples
+            .iter()
+            .map(|(key, s)| SampleRef {
+                key,
+                encoding: &s.encoding,
+                payload: &s.payload,
+            })
+            .collect();
+        self.take_tick(tick, &refs);
+    }
+}
+
+impl RunWriter {
+    /// One complete tick, its samples in key order: the files, the metrics, the flushes and
+    /// the progress line ([`TickSink::on_tick`] here, or the writer thread in-process).
+    pub(crate) fn take_tick(&mut self, tick: u64, samples: &[SampleRef<'_>]) {
         if let Err(e) = self.absorb(tick, samples) {
             eprintln!("floe: recording tick {tick}: {e:#}");
         }
@@ -799,12 +827,16 @@ fn run_inner(a: RunArgs) -> Result<i32> {
     let t0 = Instant::now();
     let result = if a.in_process {
         let mut parts = build_all(&s, &base)?;
+        // The files are written on a second core (the services' steps are this thread's).
+        let mut files = WriterThread::start(writer)?;
         let mut sinks = Sinks {
-            writer: &mut writer,
+            writer: &mut files,
             recorder: in_recorder.as_mut(),
         };
         crate::launch::catch_interrupts();
-        floe_bus::run_in_process(&roster, &mut parts, s.last_tick(), s.dt_ns(), &mut sinks)
+        let r = floe_bus::run_in_process(&roster, &mut parts, s.last_tick(), s.dt_ns(), &mut sinks);
+        writer = files.finish()?;
+        r
     } else {
         let mut bus = a.bus.clone();
         // A participant started by hand finds the others by gossip (it is told one endpoint):

@@ -38,6 +38,8 @@ struct Run {
     report: Value,
     header: Vec<String>,
     rows: Vec<Vec<f64>>,
+    /// A hash of each of [`RUN_FILES`]' bytes.
+    files: Vec<(&'static str, u64)>,
 }
 
 impl Run {
@@ -50,6 +52,11 @@ impl Run {
         self.rows.iter().map(|r| r[i]).collect()
     }
 }
+
+/// The run files that depend only on the samples and not on the transport (report.json
+/// holds wall times; bus.log the encoding strings, which name the type in-process and the
+/// schema and version over Zenoh).
+const RUN_FILES: [&str; 2] = ["timeseries.csv", "events.jsonl"];
 
 /// `floe run SCENARIO [args]` into a scratch run directory, read back.
 fn run(tag: &str, scenario: &Path, args: &[&str]) -> Run {
@@ -99,6 +106,15 @@ fn run(tag: &str, scenario: &Path, args: &[&str]) -> Run {
         .skip(1)
         .map(|l| l.split(',').nth(phase_col).unwrap_or("").to_string())
         .collect();
+    let files: Vec<(&str, u64)> = RUN_FILES
+        .iter()
+        .map(|f| {
+            let bytes = std::fs::read(out.join(f)).unwrap_or_else(|e| panic!("{tag}: {f}: {e}"));
+            let mut h = std::collections::hash_map::DefaultHasher::new();
+            std::hash::Hasher::write(&mut h, &bytes);
+            (*f, std::hash::Hasher::finish(&h))
+        })
+        .collect();
     let _ = std::fs::remove_dir_all(&out);
     let mut header = header;
     let mut rows = rows;
@@ -112,6 +128,7 @@ fn run(tag: &str, scenario: &Path, args: &[&str]) -> Run {
         report,
         header,
         rows,
+        files,
     }
 }
 
@@ -210,6 +227,8 @@ fn sensors_ekf_completes_with_equal_digests() {
     assert_eq!(dist.report["transport"], "zenoh");
     assert_eq!(dist.report["digest"], local.report["digest"]);
     assert_eq!(dist.report["final_drift_m"], local.report["final_drift_m"]);
+    // In-process the files are written on the writer's thread, distributed by the clock's.
+    assert_eq!(dist.files, local.files, "the run files differ");
     println!(
         "sensors-ekf: final drift {drift:.2} m, digest {}",
         local.report["digest"]
