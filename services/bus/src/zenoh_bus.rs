@@ -45,8 +45,10 @@
 //!    [`LOSS_GRACE`] (300 ms), in which no grant goes out but ticks still complete (the
 //!    others send their batches as soon as they see a member's `alive` token go), so that
 //!    when it died of a bad sample that reaches the clock later (a large one), the bad sample
-//!    is what the run reports, and the record keeps what the others finished. A member killed
-//!    on a mesh takes its unsent batch with it: the record ends at most [`BATCH_TICKS`]
+//!    is what the run reports, and the record keeps what the others finished. A member that
+//!    fails (its step, a bad input, the clock gone) still sends the clock its unsent batch
+//!    as its loop ends, so the record ends at its failure; only a member killed on a mesh
+//!    (SIGKILL) takes its unsent batch with it: the record ends at most [`BATCH_TICKS`]
 //!    before the tick it died at. Samples from unknown senders, other sessions, or mismatched
 //!    keys are rejected and counted, never used.
 //! 5. **Links.** A local run's processes are either a mesh ([`BusOptions::mesh`], `floe run`'s
@@ -990,6 +992,16 @@ impl Batcher<'_> {
             payload: encode(&batch).map_err(|e| BusError::Zenoh(e.to_string()))?,
         };
         publish_envelope(&self.publisher, &env, OutputBatch::NAME)
+    }
+}
+
+impl Drop for Batcher<'_> {
+    /// However the member's loop ends (a failed step, a bad input, the clock gone), the clock
+    /// still gets the ticks this member computed and published, so the run's record keeps them
+    /// up to the failure, as off the mesh. (A SIGKILL runs no drop: then the record ends at
+    /// most [`BATCH_TICKS`] before the kill.)
+    fn drop(&mut self) {
+        let _ = self.flush();
     }
 }
 

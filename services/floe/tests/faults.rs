@@ -312,6 +312,61 @@ fn killed_or_frozen_services_end_the_run_within_the_bound_naming_service_and_tic
     let _ = std::fs::remove_dir_all(&base);
 }
 
+/// A service whose own step fails (the plant past its pitch limit, `max_pitch_rad` = 0.05 in
+/// the stern-step manoeuvre: at tick 29) ends a run on the default mesh with the record
+/// complete up to the failure, as in-process: the ticks it computed but had not yet sent the
+/// clock in a batch still reach it, and the others send theirs when its token goes.
+#[test]
+fn a_service_failing_on_the_mesh_keeps_the_record_up_to_its_failure() {
+    let dir = scratch("pitch-limit");
+    let src = std::fs::read_to_string(root().join("scenarios/manoeuvres/stern-step.toml")).unwrap();
+    let limit = src
+        .lines()
+        .find(|l| l.starts_with("max_pitch_rad = "))
+        .expect("stern-step sets max_pitch_rad");
+    let scenario = dir.join("stern-step-pitch-limit.toml");
+    std::fs::write(&scenario, src.replace(limit, "max_pitch_rad = 0.05")).unwrap();
+    let local = floe_run(
+        &scenario,
+        &scratch("pitch-limit-local"),
+        &["--in-process", "--no-recorder"],
+    );
+    assert_eq!(local.code, 1, "{}", local.stderr);
+    let error = local.report()["error"]
+        .as_str()
+        .unwrap_or_default()
+        .to_string();
+    let tick: u64 = error
+        .strip_prefix("participant `plant` failed at tick ")
+        .and_then(|r| r.split(':').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("in-process error: {error}"));
+    assert!(
+        tick > 16,
+        "the plant fails at tick {tick}: too early to test a batch"
+    );
+    check_run_dir(&local.dir, tick);
+    let mesh = floe_run(&scenario, &dir, &["--no-recorder"]);
+    assert_eq!(mesh.code, 1, "{}", mesh.stderr);
+    assert!(
+        mesh.stderr.contains(&format!(
+            "participant `plant` failed at tick {tick}: plant, tick {tick}"
+        )),
+        "the plant's own error: {}",
+        mesh.stderr
+    );
+    assert_eq!(mesh.report()["ticks"], tick, "{}", mesh.report()["error"]);
+    check_run_dir(&mesh.dir, tick);
+    let err = mesh.report()["error"]
+        .as_str()
+        .unwrap_or_default()
+        .to_string();
+    assert!(
+        err.contains("`plant`") && err.contains(&format!("at tick {tick}")),
+        "{err}"
+    );
+}
+
 /// Garbage, truncated, oversized and wrong-version samples on every service topic end the run
 /// with a typed error naming the sender, the topic and the tick; nothing panics or hangs.
 /// (A sample over 1 MiB reaches the clock only over links that fragment: `--loopback
