@@ -13,9 +13,9 @@ mod router;
 mod run;
 mod scenario;
 mod services;
+mod sink_threads;
 mod sweep;
 mod testkit_cmd;
-mod writer_thread;
 
 /// mimalloc instead of glibc's malloc (see docs/performance.md).
 #[global_allocator]

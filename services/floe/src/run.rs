@@ -17,7 +17,7 @@ use crate::cli::{new_session_id, BusArgs};
 use crate::launch::{open_clock_session, spawn_command, spawn_floe, Children, Fault, SocketDir};
 use crate::scenario::Scenario;
 use crate::services::{self, ViewerArgs, SERVICES};
-use crate::writer_thread::WriterThread;
+use crate::sink_threads::SinkThreads;
 
 /// Options of `floe run`.
 #[derive(clap::Args, Clone, Debug)]
@@ -265,157 +265,6 @@ fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -
             eprintln!("floe: recorder: {e}");
             Ok(1)
         }
-    }
-}
-
-/// Ticks handed to the in-process recorder thread at once: the payloads of the recorder's keys
-/// ([`floe_recorder::KEYS`]) copied into one buffer.
-///
-/// The samples themselves stay on the clock's thread and are freed there, where they were
-/// allocated: handing them over (five samples of five allocations each per tick, the payloads
-/// in 1 KiB blocks) made every allocation of the co-simulation a fresh, cold block and cost
-/// more than copying the ≈ 1.6 kB of payload a tick.
-#[derive(Default)]
-struct TickBatch {
-    bytes: Vec<u8>,
-    /// (tick, sim time [ns], where each key's payload is in `bytes`).
-    ticks: Vec<(u64, u64, PayloadSpans)>,
-}
-
-/// Where each of [`floe_recorder::KEYS`]' payloads is in a [`TickBatch`]: (start, end), or
-/// `None` when the tick has no sample of that key.
-type PayloadSpans = [Option<(usize, usize)>; floe_recorder::KEYS.len()];
-
-impl TickBatch {
-    fn with_capacity(ticks: usize) -> TickBatch {
-        TickBatch {
-            bytes: Vec::with_capacity(ticks * 2048),
-            ticks: Vec::with_capacity(ticks),
-        }
-    }
-
-    fn push(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
-        let spans = floe_recorder::KEYS.map(|k| {
-            samples.get(k).map(|s| {
-                let start = self.bytes.len();
-                self.bytes.extend_from_slice(&s.payload);
-                (start, self.bytes.len())
-            })
-        });
-        self.ticks.push((tick, sim_time_ns, spans));
-    }
-
-    fn record(&self, rec: &mut floe_recorder::Recorder) {
-        for (tick, ns, spans) in &self.ticks {
-            rec.on_payloads(*tick, *ns, |k| {
-                let i = floe_recorder::KEYS.iter().position(|x| *x == k)?;
-                spans[i].map(|(a, b)| &self.bytes[a..b])
-            });
-        }
-    }
-}
-
-/// The in-process recorder on its own thread: the clock's thread hands it the ticks (their
-/// payloads, a [`TickBatch`]) in batches of [`RecorderThread::BATCH`] through a bounded queue,
-/// so recording overlaps the co-simulation on a second core instead of adding to every tick,
-/// and the recorder thread wakes once per batch, not once per tick.
-struct RecorderThread {
-    tx: Option<std::sync::mpsc::SyncSender<TickBatch>>,
-    batch: TickBatch,
-    handle: Option<std::thread::JoinHandle<floe_recorder::Recorder>>,
-}
-
-impl RecorderThread {
-    /// Ticks per hand-off (each wakes the recorder thread: a futex wake, costly in a VM).
-    const BATCH: usize = 256;
-    /// Batches queued before the clock waits for the recorder (bounds the memory: 2,048 ticks).
-    const QUEUE: usize = 8;
-
-    fn start(mut rec: floe_recorder::Recorder) -> Result<RecorderThread> {
-        let (tx, rx) = std::sync::mpsc::sync_channel::<TickBatch>(Self::QUEUE);
-        let handle = std::thread::Builder::new()
-            .name("recorder".into())
-            .spawn(move || {
-                for batch in rx {
-                    batch.record(&mut rec);
-                }
-                rec
-            })
-            .context("starting the recorder thread")?;
-        Ok(RecorderThread {
-            tx: Some(tx),
-            batch: TickBatch::with_capacity(Self::BATCH),
-            handle: Some(handle),
-        })
-    }
-
-    /// Hands the pending ticks to the thread.
-    fn hand_off(&mut self) {
-        if self.batch.ticks.is_empty() {
-            return;
-        }
-        let batch = std::mem::replace(&mut self.batch, TickBatch::with_capacity(Self::BATCH));
-        if let Some(tx) = &self.tx {
-            if tx.send(batch).is_err() {
-                // The thread is gone (it panicked): finish() reports it.
-                self.tx = None;
-            }
-        }
-    }
-
-    /// Waits for every queued tick, then logs `failure` (if any) and closes the recording.
-    fn finish(&mut self, failure: Option<&str>) {
-        self.hand_off();
-        self.tx.take();
-        let Some(h) = self.handle.take() else { return };
-        match h.join() {
-            Ok(mut rec) => {
-                if let Some(e) = failure {
-                    rec.note(
-                        floe_schemas::Severity::Error,
-                        &format!("the run failed: {e}"),
-                    );
-                }
-                rec.finish(std::time::Duration::from_secs(10));
-                if let Some(e) = &rec.error {
-                    eprintln!("floe: recorder: {e}");
-                }
-            }
-            Err(_) => {
-                eprintln!("floe: recorder: the recorder thread panicked; recording.rrd ends early")
-            }
-        }
-    }
-}
-
-impl TickSink for RecorderThread {
-    /// Copies the tick's payloads into the batch (the samples are freed by the caller).
-    fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
-        if self.tx.is_some() {
-            self.batch.push(tick, sim_time_ns, samples);
-            if self.batch.ticks.len() >= Self::BATCH {
-                self.hand_off();
-            }
-        }
-    }
-}
-
-/// The run's sinks: the run directory's files, then the recorder (if any).
-struct Sinks<'a> {
-    writer: &'a mut dyn TickSink,
-    recorder: Option<&'a mut RecorderThread>,
-}
-
-impl TickSink for Sinks<'_> {
-    fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
-        if let Some(r) = self.recorder.as_deref_mut() {
-            r.on_tick(tick, sim_time_ns, samples);
-        }
-        self.writer.on_tick(tick, sim_time_ns, samples);
-    }
-
-    fn stop(&self) -> Option<String> {
-        self.writer.stop()
     }
 }
 
@@ -816,26 +665,24 @@ fn run_inner(a: RunArgs) -> Result<i32> {
     let recorder_on = !a.no_recorder;
     let roster = services::roster(services::observers(recorder_on && !a.in_process));
     // In-process the recorder is a sink of this process; distributed it is its own process.
-    let mut in_recorder = if recorder_on && a.in_process {
-        Some(RecorderThread::start(
+    let in_recorder = if recorder_on && a.in_process {
+        Some(
             services::open_recorder(&s, &base, Some(dir.join(RECORDING)), &a.viewer, &session)?
                 .in_process(),
-        )?)
+        )
     } else {
         None
     };
     let t0 = Instant::now();
     let result = if a.in_process {
         let mut parts = build_all(&s, &base)?;
-        // The files are written on a second core (the services' steps are this thread's).
-        let mut files = WriterThread::start(writer)?;
-        let mut sinks = Sinks {
-            writer: &mut files,
-            recorder: in_recorder.as_mut(),
-        };
+        // The files and the recording are made on other threads (the services' steps are
+        // this thread's); the wall time includes their last ticks and closing the files.
+        let mut sinks = SinkThreads::start(writer, in_recorder)?;
         crate::launch::catch_interrupts();
         let r = floe_bus::run_in_process(&roster, &mut parts, s.last_tick(), s.dt_ns(), &mut sinks);
-        writer = files.finish()?;
+        let failure = r.as_ref().err().map(|(e, _)| e.to_string());
+        writer = sinks.finish(failure.as_deref())?;
         r
     } else {
         let mut bus = a.bus.clone();
@@ -991,10 +838,6 @@ fn run_inner(a: RunArgs) -> Result<i32> {
         Ok(s) => (s, None),
         Err((e, s)) => (s, Some(e)),
     };
-    // The wall time includes the in-process recorder's last queued ticks and closing the file.
-    if let Some(rec) = in_recorder.as_mut() {
-        rec.finish(error.as_ref().map(|e| e.to_string()).as_deref());
-    }
     let wall = t0.elapsed().as_secs_f64();
     // Loss of contact (a participant exited, was killed or stopped answering) is the abort cause
     // the bus layer finds: the lockstep clock cannot advance without that participant, so the
