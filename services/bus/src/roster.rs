@@ -168,6 +168,60 @@ impl Roster {
             .collect()
     }
 
+    /// The participants of the longest feedback loop, in causal order: a delayed edge
+    /// `u → v` (v reads u's previous tick) closes a loop with the longest same-tick path
+    /// `v → … → u`, and the loop with the most participants is returned (the first such in
+    /// roster order on a tie). Empty when no delayed edge closes a loop of two or more.
+    ///
+    /// A loop runs strictly one participant after another, tick after tick (each tick of `v`
+    /// waits for `u`'s previous one), so its members never compute at the same time: `floe
+    /// run` places them on one CPU (`services/floe/src/placement.rs`), where each hand-off
+    /// wakes a thread on the CPU that just went idle instead of another, halted, one. In the
+    /// thesis mission it is plant → sensors → estimator → controller (the actuator command
+    /// closes it); the supervisor's loop through the controller is shorter.
+    pub fn longest_loop(&self) -> Vec<String> {
+        let n = self.participants.len();
+        let index = |name: &str| self.participants.iter().position(|q| q.name == name);
+        let mut best: Vec<usize> = Vec::new();
+        for (v, pv) in self.participants.iter().enumerate() {
+            for edge in pv.inputs.iter().filter(|i| i.delayed) {
+                let Some(u) = index(&edge.from) else { continue };
+                if u < v {
+                    continue; // a same-tick path only runs forward in the causal order
+                }
+                // Longest same-tick path from v to every later participant (count, previous).
+                let mut len: Vec<Option<(usize, usize)>> = vec![None; n];
+                len[v] = Some((1, v));
+                for w in v + 1..=u {
+                    len[w] = self.participants[w]
+                        .inputs
+                        .iter()
+                        .filter(|i| !i.delayed)
+                        .filter_map(|i| index(&i.from))
+                        .filter_map(|x| len[x].map(|(l, _)| (l + 1, x)))
+                        .max_by_key(|&(l, x)| (l, std::cmp::Reverse(x)));
+                }
+                let Some((l, _)) = len[u] else { continue };
+                if l > best.len() {
+                    let mut path = vec![u];
+                    let mut at = u;
+                    while at != v {
+                        at = len[at].map(|(_, prev)| prev).unwrap_or(v);
+                        path.push(at);
+                    }
+                    path.reverse();
+                    best = path;
+                }
+            }
+        }
+        if best.len() < 2 {
+            return Vec::new();
+        }
+        best.into_iter()
+            .map(|i| self.participants[i].name.clone())
+            .collect()
+    }
+
     /// Number of sequential hops on the longest same-tick chain plus the delayed edge that
     /// closes the loop (for the bus-floor benchmark).
     pub fn critical_hops(&self) -> usize {
@@ -216,5 +270,93 @@ mod tests {
                 "{e}"
             );
         }
+    }
+
+    fn part(name: &str, inputs: &[(&str, bool)]) -> ParticipantSpec {
+        ParticipantSpec {
+            name: name.into(),
+            every: 1,
+            inputs: inputs
+                .iter()
+                .map(|&(from, delayed)| InputSpec {
+                    from: from.into(),
+                    topic: "out".into(),
+                    delayed,
+                })
+                .collect(),
+            outputs: vec!["out".into()],
+        }
+    }
+
+    fn roster(participants: Vec<ParticipantSpec>) -> Roster {
+        let r = Roster {
+            participants,
+            observers: vec!["recorder".into()],
+        };
+        r.validate().expect("valid roster");
+        r
+    }
+
+    /// The test chain is one loop of all five.
+    #[test]
+    fn the_chain_is_one_loop() {
+        let names: Vec<String> = (0..5).map(crate::testkit::chain_name).collect();
+        assert_eq!(crate::testkit::chain_roster(false).longest_loop(), names);
+        assert_eq!(crate::testkit::chain_roster(true).longest_loop(), names);
+    }
+
+    /// The mission's shape: the command closes plant → sensors → estimator → controller; the
+    /// supervisor's loop through the controller (its mission command) is shorter, and the
+    /// supervisor reads everyone without being on the longest loop.
+    #[test]
+    fn the_longest_loop_of_the_mission_leaves_the_supervisor_out() {
+        let r = roster(vec![
+            part("plant", &[("controller", true)]),
+            part("sensors", &[("plant", false)]),
+            part("estimator", &[("sensors", false)]),
+            part("controller", &[("estimator", false), ("supervisor", true)]),
+            part(
+                "supervisor",
+                &[
+                    ("plant", false),
+                    ("sensors", false),
+                    ("estimator", false),
+                    ("controller", false),
+                ],
+            ),
+        ]);
+        assert_eq!(
+            r.longest_loop(),
+            ["plant", "sensors", "estimator", "controller"]
+        );
+    }
+
+    /// The longest same-tick path is taken, not the direct edge; a shortcut does not shorten it.
+    #[test]
+    fn the_longest_path_closes_the_loop() {
+        let r = roster(vec![
+            part("a", &[("d", true)]),
+            part("b", &[("a", false)]),
+            part("c", &[("b", false), ("a", false)]),
+            part("d", &[("a", false), ("c", false)]),
+        ]);
+        assert_eq!(r.longest_loop(), ["a", "b", "c", "d"]);
+    }
+
+    /// Without a delayed edge there is no loop, and a participant reading only its own
+    /// previous tick is no loop of two.
+    #[test]
+    fn no_loop_without_feedback() {
+        let open = roster(vec![
+            part("a", &[]),
+            part("b", &[("a", false)]),
+            part("c", &[("b", false)]),
+        ]);
+        assert!(open.longest_loop().is_empty());
+        let own = roster(vec![part("a", &[("a", true)]), part("b", &[("a", false)])]);
+        assert!(own.longest_loop().is_empty());
+        // A delayed edge from an earlier participant closes no same-tick path.
+        let back = roster(vec![part("a", &[]), part("b", &[("a", true)])]);
+        assert!(back.longest_loop().is_empty());
     }
 }

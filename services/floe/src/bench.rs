@@ -2,16 +2,20 @@
 //!
 //! `floe bench bus`: the raw Zenoh one-way hop latency between two processes (ping-pong, the
 //! same payload size as the chain's samples, blocking receive, congestion control Block,
-//! express) and the per-tick cost of the five-participant test chain over Zenoh, then
-//! tick cost ÷ (hops per tick × one-way hop).
+//! express), free and with both processes on one CPU, and the per-tick cost of the
+//! five-participant test chain over Zenoh as `floe run` places it (all five on one CPU,
+//! `services/floe/src/placement.rs`) and with `--placement off`, then tick cost ÷ (hops per
+//! tick × one-way hop), the hop being the shorter of the two medians.
 //!
 //! `floe bench` (the suite, [`suite`]): everything issue 10 asks for, in one run, printed as a
 //! table and written as JSON (`runs/bench.json` unless `--json`):
 //! 1. the thesis missions `uhi-general` (PID) and `uhi-mpc`, each run distributed (`floe run`:
 //!    five service processes over Zenoh) and in-process (`floe run --in-process`) as child
 //!    processes, their real-time factors from report.json, and their digests compared;
-//! 2. the raw Zenoh one-way hop between two processes with the mean sample size of the mission,
-//!    and the distributed mission's per-tick cost ÷ (hops per tick × hop);
+//! 2. the raw Zenoh one-way hop between two processes with the mean sample size of the mission
+//!    (free and on one CPU), the distributed mission's per-tick cost ÷ (hops per tick × the
+//!    shorter hop), and the distributed uhi-general without the recorder with
+//!    `--placement off` right after the same run placed;
 //! 3. the services' step costs measured inside an in-process mission (each participant's
 //!    `step` timed: the core plus its input decoding and output encoding, as a run pays it):
 //!    plant steps/s and real-time factor, sensors and estimator (EKF) steps/s; the controller's
@@ -98,8 +102,16 @@ fn echo(session: &str, connect: &str, loopback: Loopback) -> anyhow::Result<i32>
 }
 
 /// Median and p99 of the one-way hop (half the round trip) [s], over the links a local run
-/// uses with `--loopback` (the echo connects to this process's endpoint).
-fn ping_pong(pings: u64, payload: usize, loopback: Loopback) -> anyhow::Result<(f64, f64)> {
+/// uses with `--loopback` (the echo connects to this process's endpoint). With `cpu`, both
+/// processes (every thread of this one, and the echo) run on that CPU alone, as the members
+/// of a placed run's loop do (`services/floe/src/placement.rs`).
+fn ping_pong(
+    pings: u64,
+    payload: usize,
+    loopback: Loopback,
+    cpu: Option<usize>,
+) -> anyhow::Result<(f64, f64)> {
+    let _pinned = cpu.map(crate::placement::pin_this_process);
     let session = new_session_id();
     let sockets = if loopback.sockets() {
         Some(SocketDir::create()?)
@@ -147,6 +159,7 @@ fn ping_pong(pings: u64, payload: usize, loopback: Loopback) -> anyhow::Result<(
             "--loopback".into(),
             loopback.as_arg().into(),
         ],
+        cpu,
     )?;
     trx.recv_timeout(Duration::from_secs(15))
         .context("echo process did not join")?;
@@ -186,13 +199,62 @@ fn ping_pong(pings: u64, payload: usize, loopback: Loopback) -> anyhow::Result<(
     Ok((med, p99))
 }
 
-/// The hop over the runs' links first, then over the other one: (the other link, the runs'
-/// hop, the other hop), each as [`ping_pong`] gives it. Ratios are against the runs' hop.
-type BothHops = (Loopback, (f64, f64), (f64, f64));
-fn ping_pong_both(pings: u64, payload: usize, runs: Loopback) -> anyhow::Result<BothHops> {
-    let hop = ping_pong(pings, payload, runs)?;
-    let other = runs.other();
-    Ok((other, hop, ping_pong(pings, payload, other)?))
+/// The raw hops of one bench, each (median, p99) as [`ping_pong`] gives it.
+struct Hops {
+    /// Over the runs' links, both processes where the scheduler puts them.
+    runs: (f64, f64),
+    /// Over the runs' links, both processes on the CPU of a placed run's loop (None when
+    /// nothing is placed: one CPU, or `--placement off`).
+    one_cpu: Option<(usize, (f64, f64))>,
+    /// The other link ([`Loopback::other`]) and its hop.
+    other: Loopback,
+    other_hop: (f64, f64),
+}
+
+impl Hops {
+    /// The hop over the runs' links first (scheduler's placement, then on one CPU), then over
+    /// the other link. `cpu` is the loop's CPU of a placed run.
+    fn measure(
+        pings: u64,
+        payload: usize,
+        runs: Loopback,
+        cpu: Option<usize>,
+    ) -> anyhow::Result<Hops> {
+        let hop = ping_pong(pings, payload, runs, None)?;
+        let one_cpu = match cpu {
+            Some(c) => Some((c, ping_pong(pings, payload, runs, Some(c))?)),
+            None => None,
+        };
+        let other = runs.other();
+        Ok(Hops {
+            runs: hop,
+            one_cpu,
+            other,
+            other_hop: ping_pong(pings, payload, other, None)?,
+        })
+    }
+
+    /// The floor a tick is measured against: the shorter median of the runs' links, free or
+    /// on one CPU (the placed runs' members hand over on one CPU).
+    fn floor(&self) -> f64 {
+        self.one_cpu
+            .map(|(_, (m, _))| m.min(self.runs.0))
+            .unwrap_or(self.runs.0)
+    }
+
+    /// Which of the two [`Hops::floor`] is.
+    fn floor_is(&self) -> &'static str {
+        match self.one_cpu {
+            Some((_, (m, _))) if m < self.runs.0 => "the hop on one CPU",
+            _ => "the hop",
+        }
+    }
+}
+
+/// Where the bench's placed runs put their loop (the chain's and the mission's are placed on
+/// the same CPUs: the loop on the one this process runs on).
+fn loop_cpu(mode: crate::placement::PlacementMode) -> Option<usize> {
+    crate::placement::Placement::for_this_machine(&chain_roster(false), mode).map(|p| p.loop_cpu)
 }
 
 pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
@@ -222,9 +284,11 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
         let payload = floe_schemas::encode(&v)?;
         payload.len() + 64
     };
-    let (other, (hop_med, hop_p99), (other_med, other_p99)) =
-        ping_pong_both(a.pings, envelope_bytes, a.loopback)?;
-    let chain = ChainArgs {
+    let placed_cpu = loop_cpu(crate::placement::PlacementMode::Auto);
+    let h = Hops::measure(a.pings, envelope_bytes, a.loopback, placed_cpu)?;
+    let (hop_med, hop_p99) = h.runs;
+    let (other, (other_med, other_p99)) = (h.other, h.other_hop);
+    let chain = |placement| ChainArgs {
         transport: "zenoh".into(),
         ticks: a.ticks,
         seed: 1,
@@ -235,6 +299,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
         absent: vec![],
         inject: vec![],
         json: true,
+        placement,
         bus: BusArgs {
             session: None,
             zenoh_config: None,
@@ -246,10 +311,19 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
             tick_timeout: 3.0,
         },
     };
-    let summary = crate::testkit_cmd::run_chain(&chain)?;
+    // The chain as `floe run` places it, then left to the scheduler (the comparison).
+    let tick_of = |placement| -> anyhow::Result<f64> {
+        let summary = crate::testkit_cmd::run_chain(&chain(placement))?;
+        Ok(summary.ticks_wall_s / a.ticks as f64)
+    };
+    let tick_s = tick_of(crate::placement::PlacementMode::Auto)?;
+    let free_tick_s = match placed_cpu {
+        Some(_) => Some(tick_of(crate::placement::PlacementMode::Off)?),
+        None => None,
+    };
     let hops = chain_roster(false).critical_hops();
-    let tick_s = summary.ticks_wall_s / a.ticks as f64;
-    let ratio = tick_s / (hops as f64 * hop_med);
+    let floor = h.floor();
+    let ratio = tick_s / (hops as f64 * floor);
     println!(
         "floe bench bus  (payload ≈ {envelope_bytes} B per sample, {} cores)",
         num_cpus()
@@ -261,6 +335,13 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
         a.pings,
         a.loopback.describe()
     );
+    if let Some((cpu, (m, p))) = h.one_cpu {
+        println!(
+            "    both on CPU {cpu:<11} median {:8.1} µs   p99 {:8.1} µs",
+            m * 1e6,
+            p * 1e6
+        );
+    }
     println!(
         "    the same over {:<13} median {:8.1} µs   p99 {:8.1} µs   ({:.2} × the run's)",
         other.describe(),
@@ -268,26 +349,47 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
         other_p99 * 1e6,
         other_med / hop_med.max(1e-12)
     );
+    let placed = match placed_cpu {
+        Some(c) => format!("the five on CPU {c}"),
+        None => "not placed".to_string(),
+    };
     println!(
-        "  chain tick (5 processes)   mean   {:8.1} µs   {:8.0} ticks/s   ({} ticks, {})",
+        "  chain tick (5 processes)   mean   {:8.1} µs   {:8.0} ticks/s   ({} ticks, {}, {placed})",
         tick_s * 1e6,
         1.0 / tick_s,
         a.ticks,
         a.loopback.describe()
     );
+    if let Some(f) = free_tick_s {
+        println!(
+            "    --placement off          mean   {:8.1} µs   {:8.0} ticks/s   ({:.2} × the placed tick)",
+            f * 1e6,
+            1.0 / f,
+            f / tick_s.max(1e-12)
+        );
+    }
     println!("  hops per tick              {hops}");
-    println!("  tick ÷ (hops × hop)        {ratio:8.2}   (target ≤ 1.5)");
+    println!(
+        "  tick ÷ (hops × hop)        {ratio:8.2}   (target ≤ 1.5; against {}, {:.1} µs)",
+        h.floor_is(),
+        floor * 1e6
+    );
     if let Some(path) = &a.json {
         let j = serde_json::json!({
             "payload_bytes": envelope_bytes,
             "hop_one_way_median_us": hop_med * 1e6,
             "hop_one_way_p99_us": hop_p99 * 1e6,
+            "hop_one_cpu_median_us": h.one_cpu.map(|(_, (m, _))| m * 1e6),
+            "hop_one_cpu_p99_us": h.one_cpu.map(|(_, (_, p))| p * 1e6),
+            "floor_us": floor * 1e6,
             "loopback": a.loopback.as_arg(),
             "other_loopback": other.as_arg(),
             "other_hop_one_way_median_us": other_med * 1e6,
             "other_hop_one_way_p99_us": other_p99 * 1e6,
             "chain_tick_us": tick_s * 1e6,
             "chain_ticks_per_s": 1.0 / tick_s,
+            "chain_loop_cpu": placed_cpu,
+            "chain_tick_placement_off_us": free_tick_s.map(|f| f * 1e6),
             "hops_per_tick": hops,
             "ratio": ratio,
         });
@@ -511,6 +613,7 @@ fn floe_run(
     rss_dir: Option<&std::path::Path>,
     recorder: bool,
     loopback: Loopback,
+    extra: &[&str],
 ) -> anyhow::Result<MissionRun> {
     let exe = std::env::current_exe().context("locating the floe binary")?;
     let mut cmd = std::process::Command::new(exe);
@@ -528,6 +631,7 @@ fn floe_run(
     if !recorder {
         cmd.arg("--no-recorder");
     }
+    cmd.args(extra);
     if let Some(d) = rss_dir {
         std::fs::create_dir_all(d)?;
         cmd.env(crate::run::PEAK_RSS_DIR_ENV, d);
@@ -624,6 +728,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     let _ = std::fs::remove_dir_all(&rss_dir);
     // 6. The recorder's cost: uhi-general also without it, each run right after its run with it.
     let mut bare: Vec<MissionRun> = vec![];
+    let mut unplaced: Option<MissionRun> = None;
     for stem in ["uhi-general", "uhi-mpc"] {
         eprintln!("floe bench: floe run {stem} (distributed, then in-process)");
         let with_bare = stem == "uhi-general";
@@ -635,6 +740,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
             with_bare.then_some(rss_dir.as_path()),
             true,
             a.loopback,
+            &[],
         )?;
         if with_bare {
             eprintln!("floe bench: floe run {stem} --no-recorder (distributed)");
@@ -645,6 +751,18 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
                 None,
                 false,
                 a.loopback,
+                &[],
+            )?);
+            // The same run left to the scheduler, right after: what the placement buys.
+            eprintln!("floe bench: floe run {stem} --no-recorder --placement off (distributed)");
+            unplaced = Some(floe_run(
+                &scen(stem),
+                false,
+                &bare_dir("zenoh-placement-off"),
+                None,
+                false,
+                a.loopback,
+                &["--placement", "off"],
             )?);
         }
         let inproc = floe_run(
@@ -654,6 +772,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
             None,
             true,
             a.loopback,
+            &[],
         )?;
         if with_bare {
             eprintln!("floe bench: floe run {stem} --no-recorder (in-process)");
@@ -664,10 +783,12 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
                 None,
                 false,
                 a.loopback,
+                &[],
             )?);
         }
         missions.push((stem, dist, inproc));
     }
+    let unplaced = unplaced.expect("uhi-general runs first");
     // More pairs, alternating which run goes first (the first pairs were with, then without).
     let mut pairs: [(&str, Vec<(MissionRun, MissionRun)>); 2] = [
         (
@@ -695,6 +816,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
                     None,
                     with,
                     a.loopback,
+                    &[],
                 )
             };
             let pair = if i % 2 == 1 {
@@ -717,8 +839,15 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     // 2. The bus floor with the mission's sample size.
     let payload = general.mean_bytes.round() as usize + 64;
     eprintln!("floe bench: raw Zenoh hop ({payload} B)");
-    let (other, (hop_med, hop_p99), (other_med, other_p99)) =
-        ping_pong_both(a.pings, payload, a.loopback)?;
+    let h = Hops::measure(
+        a.pings,
+        payload,
+        a.loopback,
+        loop_cpu(crate::placement::PlacementMode::Auto),
+    )?;
+    let (hop_med, hop_p99) = h.runs;
+    let (other, (other_med, other_p99)) = (h.other, h.other_hop);
+    let floor = h.floor();
     let hops = crate::services::roster(vec![]).critical_hops();
 
     // 4. Sweep scaling.
@@ -804,6 +933,13 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
         hop_med * 1e6,
         hop_p99 * 1e6
     ));
+    if let Some((cpu, (m, p))) = h.one_cpu {
+        line(format!(
+            "| the same hop, both processes on CPU {cpu} (as a placed run's loop) | median {:.1} µs, p99 {:.1} µs | — | — |",
+            m * 1e6,
+            p * 1e6
+        ));
+    }
     line(format!(
         "| the same hop over {} (`--loopback {}`) | median {:.1} µs, p99 {:.1} µs ({:.2} × the runs') | — | — |",
         other.describe(),
@@ -812,15 +948,24 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
         other_p99 * 1e6,
         other_med / hop_med.max(1e-12)
     ));
+    line(format!(
+        "| uhi-general distributed without the recorder: placed (the loop on one CPU) / `--placement off` | {:.0}× / {:.0}× real time = {:.2}× (CPU {:.2} s / {:.2} s) | — | — |",
+        bare[0].rtf,
+        unplaced.rtf,
+        bare[0].rtf / unplaced.rtf.max(1e-9),
+        bare[0].cpu_s,
+        unplaced.cpu_s
+    ));
     let mut ratios = vec![];
     for (stem, dist, _) in &missions {
         let tick_s = dist.wall_s / dist.ticks.max(1) as f64;
-        let ratio = tick_s / (hops as f64 * hop_med);
+        let ratio = tick_s / (hops as f64 * floor);
         ratios.push((stem.to_string(), tick_s, ratio));
         line(format!(
-            "| {stem} per tick ÷ ({hops} hops × hop) | {:.1} µs ÷ {:.1} µs = {ratio:.2} | ≤ 1.5 | {} |",
+            "| {stem} per tick ÷ ({hops} hops × hop; {}) | {:.1} µs ÷ {:.1} µs = {ratio:.2} | ≤ 1.5 | {} |",
+            h.floor_is(),
             tick_s * 1e6,
-            hops as f64 * hop_med * 1e6,
+            hops as f64 * floor * 1e6,
             yes(ratio <= 1.5)
         ));
     }
@@ -919,6 +1064,8 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
         "bus": {
             "payload_bytes": payload, "hop_one_way_median_us": hop_med * 1e6,
             "hop_one_way_p99_us": hop_p99 * 1e6, "hops_per_tick": hops,
+            "hop_one_cpu_median_us": h.one_cpu.map(|(_, (m, _))| m * 1e6),
+            "hop_one_cpu_p99_us": h.one_cpu.map(|(_, (_, p))| p * 1e6), "floor_us": floor * 1e6,
             "loopback": a.loopback.as_arg(), "other_loopback": other.as_arg(),
             "other_hop_one_way_median_us": other_med * 1e6, "other_hop_one_way_p99_us": other_p99 * 1e6,
             "per_tick": ratios.iter().map(|(s, t, r)| serde_json::json!({
@@ -934,6 +1081,9 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
             "mpc_solves": mpc_ticks.len(), "five_steps_us_per_tick": steps_us,
             "in_process_ceiling_rtf": ceiling_rtf,
         },
+        "placement_off": { "scenario": "uhi-general", "recorder": false, "rtf": unplaced.rtf,
+            "cpu_s": unplaced.cpu_s, "placed_rtf": bare[0].rtf, "placed_cpu_s": bare[0].cpu_s,
+            "digest_equal": unplaced.digest == bare[0].digest },
         "sweep": { "seeds": a.sweep_seeds, "duration_s": a.sweep_duration,
             "jobs1_wall_s": sweep1.wall_s, "jobs2_wall_s": sweep2.wall_s, "speedup": speedup,
             "jobs2_cpu_over_wall": sweep2.cpu_s / sweep2.wall_s.max(1e-9) },

@@ -217,6 +217,10 @@ pub struct ChainArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Which CPUs the chain's processes use (as `floe run --placement`): `auto` puts all five
+    /// on one CPU and the clock on a second; `off` leaves them to the scheduler.
+    #[arg(long, value_enum, default_value_t = crate::placement::PlacementMode::Auto)]
+    pub placement: crate::placement::PlacementMode,
     #[command(flatten)]
     pub bus: BusArgs,
 }

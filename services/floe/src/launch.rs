@@ -328,10 +328,15 @@ pub fn own_zenoh_runtime(cmd: &mut Command) {
 /// group (the caller's group once its shell is gone, as under `nohup … &`) cannot resume it
 /// behind the tick timeout's back. A child that loses the clock exits by itself (its
 /// liveliness watch), so it needs no terminal signal.
-pub fn spawn_floe(name: &str, args: &[String]) -> std::io::Result<ChildProc> {
+///
+/// With `cpu`, the child runs on that CPU alone ([`crate::placement::pin_child`]).
+pub fn spawn_floe(name: &str, args: &[String], cpu: Option<usize>) -> std::io::Result<ChildProc> {
     let exe = std::env::current_exe()?;
     let mut cmd = Command::new(exe);
     own_zenoh_runtime(&mut cmd);
+    if let Some(cpu) = cpu {
+        crate::placement::pin_child(&mut cmd, cpu);
+    }
     let child = cmd
         .args(args)
         .process_group(0)
@@ -345,17 +350,21 @@ pub fn spawn_floe(name: &str, args: &[String]) -> std::io::Result<ChildProc> {
     })
 }
 
-/// Starts an arbitrary command (a Python participant, say).
+/// Starts an arbitrary command (a Python participant, say), on `cpu` alone if given.
 pub fn spawn_command(
     name: &str,
     argv: &[String],
     extra_args: &[String],
+    cpu: Option<usize>,
 ) -> std::io::Result<ChildProc> {
     let (prog, rest) = argv
         .split_first()
         .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "empty command"))?;
     let mut cmd = Command::new(prog);
     own_zenoh_runtime(&mut cmd);
+    if let Some(cpu) = cpu {
+        crate::placement::pin_child(&mut cmd, cpu);
+    }
     let child = cmd
         .args(rest)
         .args(extra_args)

@@ -7,6 +7,7 @@ mod csvnum;
 mod inject;
 mod launch;
 mod manoeuvre;
+mod placement;
 mod presets;
 mod replay;
 mod router;

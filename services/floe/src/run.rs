@@ -15,6 +15,7 @@ use floe_schemas::{decode, ControlOutput, MissionStatus, PlantTruth, SensorFrame
 
 use crate::cli::{new_session_id, BusArgs};
 use crate::launch::{open_clock_session, spawn_command, spawn_floe, Children, Fault, SocketDir};
+use crate::placement::{Placement, PlacementMode};
 use crate::scenario::Scenario;
 use crate::services::{self, ViewerArgs, SERVICES};
 use crate::sink_threads::SinkThreads;
@@ -56,6 +57,12 @@ pub struct RunArgs {
     /// digest is the same either way.
     #[arg(long)]
     pub no_recorder: bool,
+    /// Which CPUs the run's service processes use: `auto` puts the roster's longest loop
+    /// (plant → sensors → estimator → controller) on one CPU and the supervisor, the recorder
+    /// and the clock on a second; `off` leaves them to the scheduler
+    /// (services/floe/src/placement.rs). Results do not depend on it.
+    #[arg(long, value_enum, default_value_t = PlacementMode::Auto, conflicts_with = "in_process")]
+    pub placement: PlacementMode,
     #[command(flatten)]
     pub viewer: ViewerArgs,
     #[command(flatten)]
@@ -674,6 +681,9 @@ fn run_inner(a: RunArgs) -> Result<i32> {
         None
     };
     let t0 = Instant::now();
+    // Where a distributed run's processes run, and what the kernel says they may use.
+    let mut placement: Option<Placement> = None;
+    let mut placed: Vec<(String, Option<String>)> = Vec::new();
     let result = if a.in_process {
         let mut parts = build_all(&s, &base)?;
         // The files and the recording are made on other threads (the services' steps are
@@ -706,6 +716,8 @@ fn run_inner(a: RunArgs) -> Result<i32> {
             Err(e) => Err((e, floe_bus::empty_summary(&cfg))),
             Ok((clock_session, sockets)) => {
                 crate::launch::catch_interrupts();
+                placement = Placement::for_this_machine(&roster, a.placement);
+                let cpu_of = |name: &str| placement.as_ref().map(|p| p.cpu_of(name));
                 let mut procs: Vec<crate::launch::ChildProc> = Vec::new();
                 let started = |procs: &[crate::launch::ChildProc]| -> Vec<String> {
                     procs.iter().map(|p| p.name.clone()).collect()
@@ -742,7 +754,7 @@ fn run_inner(a: RunArgs) -> Result<i32> {
                                 extra.extend(["--seed".into(), seed.to_string()]);
                             }
                             extra.extend(args);
-                            spawn_command(name, cmd, &extra)
+                            spawn_command(name, cmd, &extra, cpu_of(name))
                         }
                         None => {
                             let mut full = vec!["service".to_string(), name.to_string()];
@@ -751,7 +763,7 @@ fn run_inner(a: RunArgs) -> Result<i32> {
                                 full.extend(["--seed".into(), seed.to_string()]);
                             }
                             full.extend(args);
-                            spawn_floe(name, &full)
+                            spawn_floe(name, &full, cpu_of(name))
                         }
                     }
                     .with_context(|| format!("starting {name}"))?;
@@ -795,9 +807,25 @@ fn run_inner(a: RunArgs) -> Result<i32> {
                         full.push("--spawn-viewer".into());
                     }
                     procs.push(
-                        spawn_floe(services::RECORDER, &full).context("starting the recorder")?,
+                        spawn_floe(services::RECORDER, &full, cpu_of(services::RECORDER))
+                            .context("starting the recorder")?,
                     );
                 }
+                placed = procs
+                    .iter()
+                    .map(|p| {
+                        let cpus = crate::placement::cpus_allowed(p.child.id());
+                        (p.name.clone(), cpus)
+                    })
+                    .collect();
+                // The clock (this process: its thread and its Zenoh session's) with the rest.
+                let _pinned = placement
+                    .as_ref()
+                    .map(|p| crate::placement::pin_this_process(p.rest_cpu));
+                placed.push((
+                    floe_bus::CLOCK.to_string(),
+                    crate::placement::cpus_allowed(std::process::id()),
+                ));
                 let everyone = started(&procs);
                 let mut children =
                     Children::with_faults(procs, &a.kill, &a.stop, &a.inject, || {
@@ -913,6 +941,7 @@ fn run_inner(a: RunArgs) -> Result<i32> {
         "final_phase": m.phase,
         "abort_reason": abort_reason,
         "mission": writer.mission_metrics(),
+        "placement": placement.as_ref().map(|p| p.report(&placed)),
     });
     if let Some(mv) = &s.manoeuvre {
         report["manoeuvre"] = crate::manoeuvre::report(mv, &s, &dir)

@@ -9,6 +9,7 @@ use floe_bus::{ClockConfig, NullSink, Participant};
 
 use crate::cli::{new_session_id, BusArgs, ChainArgs};
 use crate::launch::{open_clock_session, spawn_floe, ChildProc, Children, SocketDir};
+use crate::placement::Placement;
 
 /// Base step of the chain: 40 ms, as the thesis runs.
 const DT_NS: u64 = 40_000_000;
@@ -47,6 +48,8 @@ fn run_chain_result(a: &ChainArgs) -> anyhow::Result<ChainResult> {
             let session = a.bus.session.clone().unwrap_or_else(new_session_id);
             let mut bus = a.bus.clone();
             let (clock_session, sockets) = open_clock_session(&mut bus, &session)?;
+            let placement = Placement::for_this_machine(&roster, a.placement);
+            let cpu_of = |name: &str| placement.as_ref().map(|p| p.cpu_of(name));
             let mut child_bus = bus.clone();
             child_bus.listen.clear();
             if child_bus.zenoh_config.is_none() {
@@ -90,7 +93,10 @@ fn run_chain_result(a: &ChainArgs) -> anyhow::Result<ChainResult> {
                 if let Some(z) = &child_bus.zenoh_config {
                     args.extend(["--zenoh-config".into(), z.display().to_string()]);
                 }
-                procs.push(spawn_floe(&name, &args).with_context(|| format!("starting {name}"))?);
+                procs.push(
+                    spawn_floe(&name, &args, cpu_of(&name))
+                        .with_context(|| format!("starting {name}"))?,
+                );
             }
             let everyone: Vec<String> = procs.iter().map(|p| p.name.clone()).collect();
             let mut children = Children::with_faults(procs, &a.kill, &a.stop, &a.inject, || {
@@ -107,6 +113,9 @@ fn run_chain_result(a: &ChainArgs) -> anyhow::Result<ChainResult> {
                 dt_ns: DT_NS,
                 window: floe_bus::GRANT_WINDOW,
             };
+            let _pinned = placement
+                .as_ref()
+                .map(|p| crate::placement::pin_this_process(p.rest_cpu));
             let r = floe_bus::run_clock_on(
                 clock_session,
                 &bus.options(&session),

@@ -3,7 +3,7 @@
 //! | test | scenario | what it shows |
 //! |---|---|---|
 //! | `perfect_state_reaches_all_13_waypoints` | `perfect-state`, 1300 s | every Table B.1 waypoint passed within R_acc by the true position, in order; no collision |
-//! | `sensors_ekf_completes_with_equal_digests` | `sensors-ekf` | completes; the report states the final drift; `--in-process` and distributed digests are equal |
+//! | `sensors_ekf_completes_with_equal_digests` | `sensors-ekf` | completes; the report states the final drift; `--in-process`, distributed and distributed with `--placement off` digests and files are equal; the distributed run's processes are placed (the loop on one CPU, the rest on another) |
 //! | `uhi_general_settles_near_l_min_on_level_ice` | `uhi-general` | on level ice the radiance settles near L_min; desired altitude and ice draft are negatively correlated (Fig. 4.13) |
 //! | `conservative_keeps_away_risk_willing_comes_closer` | `uhi-conservative`, `uhi-risk-willing` | the conservative run keeps a larger mean altitude (Fig. 4.19), the risk-willing run comes closer to the ice (5th percentile of altitude) and works its stern fin and propeller harder (Figs. 4.23–4.24) |
 //!
@@ -229,10 +229,53 @@ fn sensors_ekf_completes_with_equal_digests() {
     assert_eq!(dist.report["final_drift_m"], local.report["final_drift_m"]);
     // In-process the files are written on the writer's thread, distributed by the clock's.
     assert_eq!(dist.files, local.files, "the run files differ");
+    check_placement(&dist.report);
+    // Left to the scheduler, the same run.
+    let free = run("ekf-free", &thesis("sensors-ekf"), &["--placement", "off"]);
+    assert_eq!(free.report["placement"], Value::Null);
+    assert_eq!(free.report["digest"], local.report["digest"]);
+    assert_eq!(
+        free.files, local.files,
+        "the run files differ without placement"
+    );
     println!(
         "sensors-ekf: final drift {drift:.2} m, digest {}",
         local.report["digest"]
     );
+}
+
+/// A distributed run's `placement` in report.json: on a machine with two CPUs or more the
+/// loop plant → sensors → estimator → controller on one CPU, the supervisor, the recorder and
+/// the clock on another, as the kernel reports each process's affinity.
+fn check_placement(report: &Value) {
+    let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let p = &report["placement"];
+    if cpus < 2 {
+        assert_eq!(*p, Value::Null, "one CPU: nothing to place");
+        return;
+    }
+    assert_eq!(
+        p["loop"],
+        serde_json::json!(["plant", "sensors", "estimator", "controller"]),
+        "{p}"
+    );
+    let (on_loop, rest) = (p["loop_cpu"].to_string(), p["rest_cpu"].to_string());
+    assert_ne!(on_loop, rest, "{p}");
+    for (name, cpu) in [
+        ("plant", &on_loop),
+        ("sensors", &on_loop),
+        ("estimator", &on_loop),
+        ("controller", &on_loop),
+        ("supervisor", &rest),
+        ("recorder", &rest),
+        ("clock", &rest),
+    ] {
+        assert_eq!(
+            p["cpus_allowed"][name].as_str(),
+            Some(cpu.as_str()),
+            "{name}: {p}"
+        );
+    }
 }
 
 /// One uhi run shared by the tests that read it.
