@@ -12,6 +12,7 @@
 pub mod digest;
 pub mod engine;
 pub mod error;
+pub mod inbox;
 pub mod inprocess;
 pub mod participant;
 pub mod roster;

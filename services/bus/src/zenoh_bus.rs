@@ -60,9 +60,9 @@
 //!    transport (`--loopback unix-batched` or `tcp`, a router or a config file: samples up to
 //!    [`floe_schemas::MAX_SAMPLE_BYTES`]). The protocol above is the same on both.
 
+use crate::inbox::{inbox, Inbox, InboxSender, RecvTimeoutError};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
-use std::sync::mpsc::{channel, Receiver, RecvTimeoutError, Sender};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -364,7 +364,7 @@ pub fn clock_sample_keys(session: &str) -> [String; 2] {
 fn subscribe(
     session: &zenoh::Session,
     key: &str,
-    tx: &Sender<Event>,
+    tx: &InboxSender<Event>,
 ) -> Result<zenoh::pubsub::Subscriber<()>, BusError> {
     let tx = tx.clone();
     session
@@ -383,7 +383,7 @@ fn subscribe(
 fn watch_tokens(
     session: &zenoh::Session,
     sess: &str,
-    tx: &Sender<Event>,
+    tx: &InboxSender<Event>,
 ) -> Result<zenoh::pubsub::Subscriber<()>, BusError> {
     let tx = tx.clone();
     session
@@ -642,7 +642,7 @@ pub fn run_participant(
     } else {
         open_session(opts)?
     };
-    let (tx, rx) = channel();
+    let (tx, rx) = inbox();
     let mut subs = Vec::new();
     let mut keys: BTreeSet<String> = spec
         .inputs
@@ -1326,7 +1326,7 @@ fn clock_loop(
 ) -> Result<(), BusError> {
     roster.validate()?;
     let s = opts.session.as_str();
-    let (tx, rx): (Sender<Event>, Receiver<Event>) = channel();
+    let (tx, rx): (InboxSender<Event>, Inbox<Event>) = inbox();
     let _tokens = watch_tokens(&session, s, &tx)?;
     let observed = !roster.observers.is_empty();
     let bus = ClockBus {
