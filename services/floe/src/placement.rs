@@ -15,16 +15,19 @@
 //! supervisor, which reads every sample of a tick and answers only at the next one) compute
 //! beside the loop on the second CPU, with the clock and the recorder.
 //!
-//! Measured on that VM, interleaved runs (docs/performance.md):
-//! - the test chain: 195 → 113 µs a tick (all five on one CPU);
-//! - the thesis mission, distributed: 193–208× → 237–242× real time;
+//! Measured on that VM (docs/performance.md, 2026-12-24):
+//! - the test chain (`floe bench bus`): 1.6–2.2× faster than with `--placement off` in the
+//!   same bench run;
+//! - the thesis mission, distributed: 1.00–1.33× in 17 interleaved pairs (median 1.18×), with
+//!   10–13 % less CPU;
 //! - the same digests everywhere.
 //!
-//! `--placement off` leaves every process to the scheduler. Nothing is placed when this
-//! process may use fewer than two CPUs, or the roster has no loop of two or more. The CPUs
-//! are the one this process runs on when the run starts and the next one it may use, so two
-//! runs started at once on a larger machine need not share them. What was placed, and the
-//! affinity the kernel reports for each child, is in `report.json` (`placement`).
+//! `--placement off` leaves every process to the scheduler. With `--spawn-viewer` the recorder
+//! stays unplaced, so that the Rerun viewer it starts may use every CPU. Nothing is placed
+//! when this process may use fewer than two CPUs, or the roster has no loop of two or more.
+//! The CPUs are the one this process runs on when the run starts and the next one it may use,
+//! so two runs started at once on a larger machine need not share them. What was placed, and
+//! the affinity the kernel reports for each child, is in `report.json` (`placement`).
 
 use std::collections::BTreeSet;
 use std::process::Command;

@@ -806,8 +806,10 @@ fn run_inner(a: RunArgs) -> Result<i32> {
                     if a.viewer.spawn_viewer {
                         full.push("--spawn-viewer".into());
                     }
+                    // A viewer the recorder starts would inherit its one CPU: unplaced then.
+                    let cpu = cpu_of(services::RECORDER).filter(|_| !a.viewer.spawn_viewer);
                     procs.push(
-                        spawn_floe(services::RECORDER, &full, cpu_of(services::RECORDER))
+                        spawn_floe(services::RECORDER, &full, cpu)
                             .context("starting the recorder")?,
                     );
                 }
