@@ -14,8 +14,9 @@
 //!    processes, their real-time factors from report.json, and their digests compared;
 //! 2. the raw Zenoh one-way hop between two processes with the mean sample size of the mission
 //!    (free and on one CPU), the distributed mission's per-tick cost ÷ (hops per tick × the
-//!    shorter hop), and the distributed uhi-general without the recorder with
-//!    `--placement off` right after the same run placed;
+//!    shorter hop), and the distributed uhi-general without the recorder placed and with
+//!    `--placement off`, in `--recorder-pairs` pairs (the order alternating), the gain the
+//!    median over the pairs;
 //! 3. the services' step costs measured inside an in-process mission (each participant's
 //!    `step` timed: the core plus its input decoding and output encoding, as a run pays it):
 //!    plant steps/s and real-time factor, sensors and estimator (EKF) steps/s; the controller's
@@ -829,6 +830,52 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
             runs.push(pair);
         }
     }
+    // The placement's pairs: the first (placed, then `--placement off`) from above, more with
+    // the order alternating, as many as the distributed recorder pairs.
+    let mut placement_pairs: Vec<(MissionRun, MissionRun)> = vec![(bare[0].clone(), unplaced)];
+    for i in 1..a.recorder_pairs {
+        eprintln!(
+            "floe bench: placement pair {} of {} (distributed, no recorder)",
+            i + 1,
+            a.recorder_pairs
+        );
+        let run = |placed: bool| {
+            let (tag, extra): (&str, &[&str]) = if placed {
+                ("placed", &[])
+            } else {
+                ("placement-off", &["--placement", "off"])
+            };
+            floe_run(
+                &scen("uhi-general"),
+                false,
+                &out.join(format!("placement-pair-{tag}")),
+                None,
+                false,
+                a.loopback,
+                extra,
+            )
+        };
+        let pair = if i % 2 == 1 {
+            let off = run(false)?;
+            (run(true)?, off)
+        } else {
+            let placed = run(true)?;
+            (placed, run(false)?)
+        };
+        placement_pairs.push(pair);
+    }
+    let placement_gain: Vec<f64> = placement_pairs
+        .iter()
+        .map(|(p, o)| p.rtf / o.rtf.max(1e-9))
+        .collect();
+    let pick = |f: fn(&(MissionRun, MissionRun)) -> f64| {
+        median(&placement_pairs.iter().map(f).collect::<Vec<_>>())
+    };
+    let gain_min = placement_gain.iter().cloned().fold(f64::INFINITY, f64::min);
+    let gain_max = placement_gain
+        .iter()
+        .cloned()
+        .fold(f64::NEG_INFINITY, f64::max);
     // Cost as a share of the real-time factor without the recorder (≤ 0: no measurable cost).
     let cost = |with: &MissionRun, bare: &MissionRun| 1.0 - with.rtf / bare.rtf.max(1e-9);
     let rec_cost: Vec<RecorderCost> = pairs
@@ -949,12 +996,15 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
         other_med / hop_med.max(1e-12)
     ));
     line(format!(
-        "| uhi-general distributed without the recorder: placed (the loop on one CPU) / `--placement off` | {:.0}× / {:.0}× real time = {:.2}× (CPU {:.2} s / {:.2} s) | — | — |",
-        bare[0].rtf,
-        unplaced.rtf,
-        bare[0].rtf / unplaced.rtf.max(1e-9),
-        bare[0].cpu_s,
-        unplaced.cpu_s
+        "| uhi-general distributed without the recorder: placed (the loop on one CPU) / `--placement off`, median of {} pairs | {:.0}× / {:.0}× real time = {:.2}× (pairs {:.2} … {:.2}×; CPU {:.2} s / {:.2} s) | — | — |",
+        placement_pairs.len(),
+        pick(|(p, _)| p.rtf),
+        pick(|(_, o)| o.rtf),
+        median(&placement_gain),
+        gain_min,
+        gain_max,
+        pick(|(p, _)| p.cpu_s),
+        pick(|(_, o)| o.cpu_s)
     ));
     let mut ratios = vec![];
     for (stem, dist, _) in &missions {
@@ -1081,9 +1131,11 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
             "mpc_solves": mpc_ticks.len(), "five_steps_us_per_tick": steps_us,
             "in_process_ceiling_rtf": ceiling_rtf,
         },
-        "placement_off": { "scenario": "uhi-general", "recorder": false, "rtf": unplaced.rtf,
-            "cpu_s": unplaced.cpu_s, "placed_rtf": bare[0].rtf, "placed_cpu_s": bare[0].cpu_s,
-            "digest_equal": unplaced.digest == bare[0].digest },
+        "placement": { "scenario": "uhi-general", "recorder": false,
+            "gain_median": median(&placement_gain), "gain_min": gain_min, "gain_max": gain_max,
+            "pairs": placement_pairs.iter().map(|(p, o)| serde_json::json!({
+                "placed_rtf": p.rtf, "placed_cpu_s": p.cpu_s, "off_rtf": o.rtf,
+                "off_cpu_s": o.cpu_s, "digest_equal": p.digest == o.digest })).collect::<Vec<_>>() },
         "sweep": { "seeds": a.sweep_seeds, "duration_s": a.sweep_duration,
             "jobs1_wall_s": sweep1.wall_s, "jobs2_wall_s": sweep2.wall_s, "speedup": speedup,
             "jobs2_cpu_over_wall": sweep2.cpu_s / sweep2.wall_s.max(1e-9) },

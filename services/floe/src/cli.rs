@@ -239,7 +239,8 @@ pub struct BenchArgs {
     #[arg(long)]
     pub sweep_duration: Option<f64>,
     /// The suite: with/without-recorder pairs of uhi-general, distributed (each pair ≈ 70 s);
-    /// in-process runs twice as many. The cost reported is the median over the pairs.
+    /// in-process runs twice as many. The cost reported is the median over the pairs. As many
+    /// placed / `--placement off` pairs of the distributed run without the recorder.
     #[arg(long, default_value_t = 3)]
     pub recorder_pairs: usize,
     /// The suite: where the runs and bench.json go.
