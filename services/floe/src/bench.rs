@@ -254,8 +254,9 @@ impl Hops {
 
 /// Where the bench's placed runs put their loop (the chain's and the mission's are placed on
 /// the same CPUs: the loop on the one this process runs on).
-fn loop_cpu(mode: crate::placement::PlacementMode) -> Option<usize> {
-    crate::placement::Placement::for_this_machine(&chain_roster(false), mode).map(|p| p.loop_cpu)
+fn loop_cpu() -> Option<usize> {
+    let auto = crate::placement::PlacementMode::Auto;
+    crate::placement::Placement::for_this_machine(&chain_roster(false), auto).map(|p| p.loop_cpu)
 }
 
 pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
@@ -285,7 +286,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<i32> {
         let payload = floe_schemas::encode(&v)?;
         payload.len() + 64
     };
-    let placed_cpu = loop_cpu(crate::placement::PlacementMode::Auto);
+    let placed_cpu = loop_cpu();
     let h = Hops::measure(a.pings, envelope_bytes, a.loopback, placed_cpu)?;
     let (hop_med, hop_p99) = h.runs;
     let (other, (other_med, other_p99)) = (h.other, h.other_hop);
@@ -668,6 +669,21 @@ fn floe_run(
     })
 }
 
+/// Pair `i` of a comparison: (`run(true)`, `run(false)`), run back to back, `run(true)` first
+/// in the even pairs and second in the odd ones, so that neither side always goes first.
+fn alternating_pair<T>(
+    i: usize,
+    run: impl Fn(bool) -> anyhow::Result<T>,
+) -> anyhow::Result<(T, T)> {
+    if i % 2 == 1 {
+        let second = run(false)?;
+        Ok((run(true)?, second))
+    } else {
+        let first = run(true)?;
+        Ok((first, run(false)?))
+    }
+}
+
 fn quantile(v: &mut [f64], q: f64) -> f64 {
     crate::sweep::percentile(v, q)
 }
@@ -729,7 +745,6 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     let _ = std::fs::remove_dir_all(&rss_dir);
     // 6. The recorder's cost: uhi-general also without it, each run right after its run with it.
     let mut bare: Vec<MissionRun> = vec![];
-    let mut unplaced: Option<MissionRun> = None;
     for stem in ["uhi-general", "uhi-mpc"] {
         eprintln!("floe bench: floe run {stem} (distributed, then in-process)");
         let with_bare = stem == "uhi-general";
@@ -753,17 +768,6 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
                 false,
                 a.loopback,
                 &[],
-            )?);
-            // The same run left to the scheduler, right after: what the placement buys.
-            eprintln!("floe bench: floe run {stem} --no-recorder --placement off (distributed)");
-            unplaced = Some(floe_run(
-                &scen(stem),
-                false,
-                &bare_dir("zenoh-placement-off"),
-                None,
-                false,
-                a.loopback,
-                &["--placement", "off"],
             )?);
         }
         let inproc = floe_run(
@@ -789,7 +793,6 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
         }
         missions.push((stem, dist, inproc));
     }
-    let unplaced = unplaced.expect("uhi-general runs first");
     // More pairs, alternating which run goes first (the first pairs were with, then without).
     let mut pairs: [(&str, Vec<(MissionRun, MissionRun)>); 2] = [
         (
@@ -820,24 +823,17 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
                     &[],
                 )
             };
-            let pair = if i % 2 == 1 {
-                let b = run(false)?;
-                (run(true)?, b)
-            } else {
-                let w = run(true)?;
-                (w, run(false)?)
-            };
-            runs.push(pair);
+            runs.push(alternating_pair(i, run)?);
         }
     }
-    // The placement's pairs: the first (placed, then `--placement off`) from above, more with
-    // the order alternating, as many as the distributed recorder pairs.
-    let mut placement_pairs: Vec<(MissionRun, MissionRun)> = vec![(bare[0].clone(), unplaced)];
-    for i in 1..a.recorder_pairs {
+    // The placement's pairs (placed, `--placement off`), as many as the distributed recorder
+    // pairs, back to back and the order alternating.
+    let mut placement_pairs: Vec<(MissionRun, MissionRun)> = vec![];
+    for i in 0..a.recorder_pairs.max(1) {
         eprintln!(
             "floe bench: placement pair {} of {} (distributed, no recorder)",
             i + 1,
-            a.recorder_pairs
+            a.recorder_pairs.max(1)
         );
         let run = |placed: bool| {
             let (tag, extra): (&str, &[&str]) = if placed {
@@ -855,14 +851,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
                 extra,
             )
         };
-        let pair = if i % 2 == 1 {
-            let off = run(false)?;
-            (run(true)?, off)
-        } else {
-            let placed = run(true)?;
-            (placed, run(false)?)
-        };
-        placement_pairs.push(pair);
+        placement_pairs.push(alternating_pair(i, run)?);
     }
     let placement_gain: Vec<f64> = placement_pairs
         .iter()
@@ -886,12 +875,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     // 2. The bus floor with the mission's sample size.
     let payload = general.mean_bytes.round() as usize + 64;
     eprintln!("floe bench: raw Zenoh hop ({payload} B)");
-    let h = Hops::measure(
-        a.pings,
-        payload,
-        a.loopback,
-        loop_cpu(crate::placement::PlacementMode::Auto),
-    )?;
+    let h = Hops::measure(a.pings, payload, a.loopback, loop_cpu())?;
     let (hop_med, hop_p99) = h.runs;
     let (other, (other_med, other_p99)) = (h.other, h.other_hop);
     let floor = h.floor();

@@ -813,21 +813,18 @@ fn run_inner(a: RunArgs) -> Result<i32> {
                             .context("starting the recorder")?,
                     );
                 }
-                placed = procs
-                    .iter()
-                    .map(|p| {
-                        let cpus = crate::placement::cpus_allowed(p.child.id());
-                        (p.name.clone(), cpus)
-                    })
-                    .collect();
-                // The clock (this process: its thread and its Zenoh session's) with the rest.
-                let _pinned = placement
-                    .as_ref()
-                    .map(|p| crate::placement::pin_this_process(p.rest_cpu));
-                placed.push((
-                    floe_bus::CLOCK.to_string(),
-                    crate::placement::cpus_allowed(std::process::id()),
-                ));
+                // The clock (this process: its thread and its Zenoh session's) with the rest,
+                // and what the kernel says each process may use.
+                let _pinned = placement.as_ref().map(|p| {
+                    let pinned = crate::placement::pin_this_process(p.rest_cpu);
+                    placed = procs
+                        .iter()
+                        .map(|c| (c.name.clone(), c.child.id()))
+                        .chain([(floe_bus::CLOCK.to_string(), std::process::id())])
+                        .map(|(name, pid)| (name, crate::placement::cpus_allowed(pid)))
+                        .collect();
+                    pinned
+                });
                 let everyone = started(&procs);
                 let mut children =
                     Children::with_faults(procs, &a.kill, &a.stop, &a.inject, || {
