@@ -6,6 +6,7 @@
 //! clock reaches that tick.
 
 use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicI32, Ordering};
 use std::time::{Duration, Instant};
@@ -379,6 +380,92 @@ pub fn spawn_command(
     })
 }
 
+/// Each thread of process `pid` as `name state wait-channel` (from `/proc/PID/task/*`: `comm`,
+/// the state letter of `stat`, `wchan`), e.g. `floe S futex_wait_queue, app-0 S ep_poll`; the
+/// threads in the order of their ids. `None` without `/proc` or once the process is gone.
+pub fn describe_threads(pid: u32) -> Option<String> {
+    let dir = std::fs::read_dir(format!("/proc/{pid}/task")).ok()?;
+    let mut tids: Vec<u32> = dir
+        .flatten()
+        .filter_map(|e| e.file_name().to_str()?.parse().ok())
+        .collect();
+    tids.sort_unstable();
+    let read = |tid: u32, f: &str| {
+        std::fs::read_to_string(format!("/proc/{pid}/task/{tid}/{f}"))
+            .map(|s| s.trim().to_string())
+            .unwrap_or_default()
+    };
+    let threads: Vec<String> = tids
+        .iter()
+        .map(|&tid| {
+            // `stat` is `tid (comm) S …`: the state follows the last `)`.
+            let stat = read(tid, "stat");
+            let state = stat
+                .rsplit_once(')')
+                .and_then(|(_, r)| r.split_whitespace().next())
+                .unwrap_or("?")
+                .to_string();
+            let wchan = match read(tid, "wchan") {
+                w if w.is_empty() || w == "0" => "-".to_string(),
+                w => w,
+            };
+            format!("{} {state} {wchan}", read(tid, "comm"))
+        })
+        .collect();
+    (!threads.is_empty()).then(|| threads.join(", "))
+}
+
+/// The environment variable naming a command that `floe run` runs (through `sh -c`) for each
+/// participant still running but never joined at the join timeout, before it is killed, with
+/// `FLOE_HANG_PID` and `FLOE_HANG_NAME` in its environment; what it prints goes to
+/// `hang-NAME.txt` in the run directory. For the stacks of a hung floe service:
+/// `FLOE_ON_HANG='gdb -batch -p $FLOE_HANG_PID -ex "thread apply all bt"'`.
+pub const ON_HANG_ENV: &str = "FLOE_ON_HANG";
+
+/// How long the [`ON_HANG_ENV`] command may take before it is killed.
+const ON_HANG_LIMIT: Duration = Duration::from_secs(60);
+
+/// Runs the [`ON_HANG_ENV`] command, if set, for participant `name` (process `pid`), its
+/// output to `dir/hang-NAME.txt`; returns that file, or why there is none.
+pub fn on_hang(dir: &Path, name: &str, pid: u32) -> Option<Result<PathBuf, String>> {
+    let cmd = std::env::var(ON_HANG_ENV)
+        .ok()
+        .filter(|c| !c.trim().is_empty())?;
+    let path = dir.join(format!("hang-{name}.txt"));
+    let run = || -> Result<PathBuf, String> {
+        let out = std::fs::File::create(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let err = out.try_clone().map_err(|e| e.to_string())?;
+        let mut child = Command::new("sh")
+            .arg("-c")
+            .arg(&cmd)
+            .env("FLOE_HANG_PID", pid.to_string())
+            .env("FLOE_HANG_NAME", name)
+            .stdin(Stdio::null())
+            .stdout(out)
+            .stderr(err)
+            .spawn()
+            .map_err(|e| format!("{ON_HANG_ENV} `{cmd}`: {e}"))?;
+        let t0 = Instant::now();
+        loop {
+            match child.try_wait() {
+                Ok(Some(_)) => return Ok(path.clone()),
+                Ok(None) if t0.elapsed() < ON_HANG_LIMIT => {
+                    std::thread::sleep(Duration::from_millis(20))
+                }
+                _ => {
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    return Err(format!(
+                        "{ON_HANG_ENV} `{cmd}` did not end within {} s: killed",
+                        ON_HANG_LIMIT.as_secs()
+                    ));
+                }
+            }
+        }
+    };
+    Some(run())
+}
+
 fn signal(pid: u32, sig: &str) {
     let _ = Command::new("kill")
         .arg(format!("-{sig}"))
@@ -445,6 +532,27 @@ impl Children {
             eprintln!("floe: injected fault into {p} at tick {tick}; run ended {d:.3} s later");
             println!("fault {p} tick {tick} detected_after_s {d:.3}");
         }
+    }
+
+    /// What the kernel says about each of `names` that is still running: its process id and
+    /// one line ([`describe_threads`]). After a join timeout it tells a process that hangs
+    /// (every thread asleep, and in what) from one that is slow, and whether it got as far as
+    /// its Zenoh session (whose runtime threads are named `app-0`, `rx-0`, …).
+    pub fn describe(&mut self, names: &[String]) -> Vec<(String, u32, String)> {
+        self.procs
+            .iter_mut()
+            .filter(|p| names.contains(&p.name))
+            .filter_map(|p| matches!(p.child.try_wait(), Ok(None)).then_some(p))
+            .map(|p| {
+                let pid = p.child.id();
+                let line = format!(
+                    "{} is running (pid {pid}) but never joined; its threads: {}",
+                    p.name,
+                    describe_threads(pid).unwrap_or_else(|| "unknown (no /proc)".into())
+                );
+                (p.name.clone(), pid, line)
+            })
+            .collect()
     }
 
     /// Waits up to `grace` for every child to exit, then kills the rest (and resumes stopped

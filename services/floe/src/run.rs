@@ -848,6 +848,34 @@ fn run_inner(a: RunArgs) -> Result<i32> {
                     &mut children,
                 );
                 children.report_fault();
+                // A participant that never joined but still runs hangs or is slow: what the
+                // kernel says its threads wait in goes to stderr and events.jsonl, before it
+                // is killed below.
+                if let Err((floe_bus::BusError::JoinTimeout { missing, .. }, _)) = &r {
+                    for (name, pid, mut line) in children.describe(missing) {
+                        match crate::launch::on_hang(&dir, &name, pid) {
+                            Some(Ok(p)) => {
+                                line += &format!(
+                                    " ({} output: {})",
+                                    crate::launch::ON_HANG_ENV,
+                                    p.display()
+                                )
+                            }
+                            Some(Err(e)) => line += &format!(" ({e})"),
+                            None => {}
+                        }
+                        eprintln!("floe: {line}");
+                        let ev = floe_schemas::EventRecord {
+                            t_s: 0.0,
+                            kind: "join".into(),
+                            severity: floe_schemas::Severity::Error,
+                            message: line,
+                            position_ned_m: None,
+                            values: vec![],
+                        };
+                        writer.event(0, "clock", &ev);
+                    }
+                }
                 // The recorder finishes its file after the clock's last grant: it gets longer than
                 // the services to exit.
                 children.reap_one(services::RECORDER, std::time::Duration::from_secs(30));

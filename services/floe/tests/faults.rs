@@ -111,9 +111,25 @@ impl Run {
     }
 }
 
+/// What a run does with a participant that never joins (`FLOE_ON_HANG`, README "The bus"):
+/// with gdb at hand, the stacks of its threads, so that a failure at start-up shows where the
+/// process hangs.
+fn on_hang() -> Option<&'static str> {
+    let gdb = Command::new("gdb")
+        .arg("--version")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    gdb.then_some(r#"gdb -batch -p "$FLOE_HANG_PID" -ex "thread apply all bt""#)
+}
+
 fn spawn(args: &[String], dir: &Path) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_floe"))
-        .args(args)
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_floe"));
+    if let Some(c) = on_hang() {
+        cmd.env("FLOE_ON_HANG", c);
+    }
+    cmd.args(args)
         .stdin(Stdio::null())
         .stdout(std::fs::File::create(dir.join("stdout.txt")).unwrap())
         .stderr(std::fs::File::create(dir.join("stderr.txt")).unwrap())
@@ -137,10 +153,20 @@ fn finish(mut child: Child, dir: &Path, what: &str) -> Run {
         }
         std::thread::sleep(Duration::from_millis(20));
     };
+    let mut stderr = std::fs::read_to_string(dir.join("stderr.txt")).unwrap_or_default();
+    // The stacks of a participant that never joined (`FLOE_ON_HANG`), for the failure message.
+    if let Ok(files) = std::fs::read_dir(dir.join("run")) {
+        for f in files.flatten() {
+            if f.file_name().to_string_lossy().starts_with("hang-") {
+                let text = std::fs::read_to_string(f.path()).unwrap_or_default();
+                stderr += &format!("\n--- {} ---\n{text}", f.path().display());
+            }
+        }
+    }
     Run {
         code: status.code().unwrap_or(-1),
         stdout: std::fs::read_to_string(dir.join("stdout.txt")).unwrap_or_default(),
-        stderr: std::fs::read_to_string(dir.join("stderr.txt")).unwrap_or_default(),
+        stderr,
         dir: dir.join("run"),
     }
 }
@@ -364,6 +390,76 @@ fn a_service_failing_on_the_mesh_keeps_the_record_up_to_its_failure() {
     assert!(
         err.contains("`plant`") && err.contains(&format!("at tick {tick}")),
         "{err}"
+    );
+}
+
+/// A participant that runs but never joins (here a supervisor command that only sleeps) ends
+/// the run at the join timeout naming it, and the run says what the kernel reports its
+/// threads waiting in (stderr and events.jsonl), so that a hang at start-up can be told from
+/// a slow start; the process is killed afterwards.
+#[test]
+fn a_participant_that_hangs_before_it_joins_is_named_with_what_its_threads_wait_in() {
+    let dir = scratch("hang-at-join");
+    let src = std::fs::read_to_string(short_scenario(&dir)).unwrap();
+    let scenario = dir.join("uhi-general-sleeping-supervisor.toml");
+    // `sh -c` takes the launcher's arguments as its positional parameters and ignores them.
+    let hang = "\n[participants.supervisor]\ncommand = [\"sh\", \"-c\", \"sleep 30; :\", \"sh\"]\n";
+    std::fs::write(&scenario, src + hang).unwrap();
+    let t0 = Instant::now();
+    let child = Command::new(env!("CARGO_BIN_EXE_floe"))
+        .args(run_args(
+            &scenario,
+            &dir,
+            &["--join-timeout", "2", "--no-recorder"],
+        ))
+        .env(
+            "FLOE_ON_HANG",
+            r#"echo "$FLOE_HANG_NAME $FLOE_HANG_PID"; cat "/proc/$FLOE_HANG_PID/comm""#,
+        )
+        .stdin(Stdio::null())
+        .stdout(std::fs::File::create(dir.join("stdout.txt")).unwrap())
+        .stderr(std::fs::File::create(dir.join("stderr.txt")).unwrap())
+        .spawn()
+        .expect("floe starts");
+    let r = finish(child, &dir, "floe run with a sleeping supervisor");
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(
+        r.stdout
+            .contains("join timeout after 2.0 s: missing participant(s): supervisor"),
+        "{}",
+        r.stdout
+    );
+    let line = r
+        .stderr
+        .lines()
+        .find(|l| l.contains("supervisor is running (pid "))
+        .unwrap_or_else(|| panic!("no line on the hanging supervisor:\n{}", r.stderr));
+    let threads = line
+        .split_once("but never joined; its threads: ")
+        .map(|(_, t)| t)
+        .unwrap_or_else(|| panic!("{line}"));
+    // One thread, the shell, asleep (S) waiting for its `sleep`.
+    assert!(threads.starts_with("sh S "), "{line}");
+    // FLOE_ON_HANG ran with the hanging process's name and id, before it was killed.
+    let pid: u32 = line
+        .split_once("(pid ")
+        .and_then(|(_, r)| r.split(')').next())
+        .and_then(|p| p.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
+    let hook = std::fs::read_to_string(r.dir.join("hang-supervisor.txt")).unwrap();
+    assert_eq!(hook, format!("supervisor {pid}\nsh\n"), "{line}");
+    assert!(line.contains("FLOE_ON_HANG output: "), "{line}");
+    let events = std::fs::read_to_string(r.dir.join("events.jsonl")).unwrap();
+    assert!(
+        events
+            .lines()
+            .any(|l| l.contains("\"kind\":\"join\"") && l.contains("supervisor is running")),
+        "{events}"
+    );
+    assert!(
+        t0.elapsed() < Duration::from_secs(15),
+        "the sleeping supervisor was not killed: {:?}",
+        t0.elapsed()
     );
 }
 
