@@ -89,14 +89,17 @@ class BusOptions:
 
 #: How a process of a local run's mesh lays out Zenoh's runtimes (``ZENOH_RUNTIME_LAYOUT`` in
 #: ``services/bus/src/zenoh_bus.rs``, where the reasons are; a test compares the two): the RX,
-#: TX, accept and network runtimes handed over to the application runtime, one thread for all
-#: of them, which saves the wake-ups between Zenoh's own threads on every sample. Only for a
+#: TX, accept and network runtimes handed over to the application runtime, one runtime on two
+#: worker threads for all of them, which saves the wake-ups between Zenoh's own threads on
+#: every sample (with one worker a process could hang at start-up: the second one turns the
+#: I/O driver while the first waits on Zenoh's routing lock). Only for a
 #: mesh session (its low-latency links write from the publishing thread); a ``ZENOH_RUNTIME``
 #: already in the environment wins, and ``ZENOH_RUNTIME='()'`` restores Zenoh's defaults.
 #: Zenoh reads the variable once, when the process opens its first session: a program that
 #: opened a session of its own before keeps the layout that one had.
 ZENOH_RUNTIME_LAYOUT: str = (
-    "(rx: (handover: app), acc: (handover: app), tx: (handover: app), net: (handover: app))"
+    "(rx: (handover: app), acc: (handover: app), tx: (handover: app), net: (handover: app), "
+    "app: (worker_threads: 2))"
 )
 
 

@@ -28,7 +28,7 @@ pub use inprocess::run_in_process;
 pub use participant::{Inputs, Output, Participant};
 pub use roster::{input_tick, InputSpec, ParticipantSpec, Roster};
 pub use zenoh_bus::{
-    empty_summary, mesh_clock_zid, one_zenoh_thread, open_clock_session, open_session, run_clock,
+    empty_summary, mesh_clock_zid, one_zenoh_runtime, open_clock_session, open_session, run_clock,
     run_clock_on, run_participant, zenoh_runtime_set_here, BusOptions, ClockConfig, NoWatchdog,
     ParticipantExit, Watchdog, BATCH_TICKS, BATCH_TOPIC, CLOCK, GRANT_WINDOW,
     PARTICIPANT_JOIN_GRACE, ZENOH_RUNTIME_ENV, ZENOH_RUNTIME_LAYOUT,

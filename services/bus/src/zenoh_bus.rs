@@ -193,7 +193,7 @@ fn member_acl(session: &str, keys: &[String]) -> String {
 
 fn open_session_as(opts: &BusOptions, role: MeshRole) -> Result<zenoh::Session, BusError> {
     if opts.mesh && opts.zenoh_config.is_none() {
-        one_zenoh_thread();
+        one_zenoh_runtime();
     }
     let mut config = match &opts.zenoh_config {
         Some(path) => zenoh::Config::from_file(path)
@@ -255,8 +255,8 @@ fn open_session_as(opts: &BusOptions, role: MeshRole) -> Result<zenoh::Session, 
 pub const ZENOH_RUNTIME_ENV: &str = "ZENOH_RUNTIME";
 
 /// How a process of a local run's mesh lays out Zenoh's runtimes: the RX, TX, accept and
-/// network runtimes are handed over to the application runtime, so that one thread runs them
-/// all.
+/// network runtimes are handed over to the application runtime, so that one runtime, on two
+/// worker threads, runs them all.
 ///
 /// With Zenoh's default layout a received sample crosses threads inside the receiving process
 /// before our callback even sees it: the socket is registered with the runtime that opened the
@@ -267,18 +267,30 @@ pub const ZENOH_RUNTIME_ENV: &str = "ZENOH_RUNTIME";
 /// mission over the mesh (docs/performance.md): 1.05–1.7× faster in interleaved pairs with a
 /// sixth to a third less CPU, same digest.
 ///
+/// **Two workers, not one.** With a single worker a process could hang at start-up for good
+/// (about one chain run in 3,000 with both cores busy; CI met it as a service that never
+/// joined). gdb showed the cycle: the main thread, declaring a subscriber, holds Zenoh's
+/// routing lock (`ctrl_lock`) while it writes the declaration to a low-latency link, and is
+/// parked in `block_on` on that write, which only the runtime's worker can complete (the
+/// socket's readiness comes from the I/O driver the worker turns, and a task holding the
+/// link runs there); the one worker is in an RX task blocked on the same routing lock (a
+/// peer's declaration arriving). A second worker turns the driver while the first is
+/// blocked, so the write completes and the lock is released; a hang then needs both workers
+/// blocked on the lock at once during that write. Measured: 0 hangs in 12,000 chain runs
+/// with two workers against 2 in 6,000 with one (docs/performance.md).
+///
 /// Only for the mesh ([`BusOptions::mesh`]), whose low-latency links write from the
 /// publishing thread: with Zenoh's default transport the TX task that drains a link's queue
-/// would share the one thread with the RX task that may wait for room in that queue (a router
+/// would share the runtime with the RX task that may wait for room in that queue (a router
 /// forwarding to its clients with congestion control *Block*), and a compose run through a
 /// router lost its clients that way. A user's own `ZENOH_RUNTIME` wins; `ZENOH_RUNTIME='()'`
 /// restores Zenoh's defaults. (The late joins once blamed on this layout were a participant's
 /// join wait running out before the clock's, more often when processes start faster: see
 /// [`PARTICIPANT_JOIN_GRACE`].)
 pub const ZENOH_RUNTIME_LAYOUT: &str =
-    "(rx: (handover: app), acc: (handover: app), tx: (handover: app), net: (handover: app))";
+    "(rx: (handover: app), acc: (handover: app), tx: (handover: app), net: (handover: app), app: (worker_threads: 2))";
 
-/// Whether [`one_zenoh_thread`] put [`ZENOH_RUNTIME_LAYOUT`] in this process's environment
+/// Whether [`one_zenoh_runtime`] put [`ZENOH_RUNTIME_LAYOUT`] in this process's environment
 /// (rather than finding a `ZENOH_RUNTIME` there).
 static LAYOUT_SET_HERE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
@@ -286,7 +298,7 @@ static LAYOUT_SET_HERE: std::sync::atomic::AtomicBool = std::sync::atomic::Atomi
 /// already set, and says whether it did. [`open_session`] calls it for a mesh session: Zenoh
 /// reads the variable once, when the process first needs a runtime, so the process's first
 /// session decides its layout.
-pub fn one_zenoh_thread() -> bool {
+pub fn one_zenoh_runtime() -> bool {
     if std::env::var_os(ZENOH_RUNTIME_ENV).is_some() {
         return false;
     }
@@ -295,7 +307,7 @@ pub fn one_zenoh_thread() -> bool {
     true
 }
 
-/// Whether this process set `ZENOH_RUNTIME` itself ([`one_zenoh_thread`]): a child it starts
+/// Whether this process set `ZENOH_RUNTIME` itself ([`one_zenoh_runtime`]): a child it starts
 /// must then not inherit it (`Command::env_remove`), since the child's own first session
 /// decides whether it is part of a mesh.
 pub fn zenoh_runtime_set_here() -> bool {

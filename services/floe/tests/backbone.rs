@@ -416,15 +416,15 @@ fn chain_thread_kinds(loopback: &str, runtime: Option<&str>) -> std::collections
     kinds
 }
 
-/// Every process of a local run's mesh runs Zenoh on one thread
+/// Every process of a local run's mesh runs Zenoh in one runtime
 /// (`floe_bus::ZENOH_RUNTIME_LAYOUT`, chosen by each process's first session): the chain
 /// participants' threads include Zenoh's `app` runtime and none of its `rx`, `tx`, `net` or
-/// `acc` threads. Over `unix-batched` (Zenoh's default transport, where the one thread could
+/// `acc` threads. Over `unix-batched` (Zenoh's default transport, where the one runtime could
 /// wait on itself) they keep Zenoh's threads, and a user's `ZENOH_RUNTIME` wins: with `()`
 /// (Zenoh's defaults) a mesh has its `rx` threads, which also shows that the scan sees
 /// Zenoh's threads at all.
 #[test]
-fn a_mesh_runs_zenoh_on_one_thread_per_process() {
+fn a_mesh_runs_zenoh_in_one_runtime_per_process() {
     let _g = ZENOH.lock().unwrap_or_else(|e| e.into_inner());
     let ours = chain_thread_kinds("unix", None);
     assert!(ours.contains("app"), "no Zenoh app thread seen: {ours:?}");
