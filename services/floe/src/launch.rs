@@ -384,13 +384,8 @@ pub fn spawn_command(
 /// the state letter of `stat`, `wchan`), e.g. `floe S futex_wait_queue, app-0 S ep_poll`; the
 /// threads in the order of their ids. `None` without `/proc` or once the process is gone.
 pub fn describe_threads(pid: u32) -> Option<String> {
-    let dir = std::fs::read_dir(format!("/proc/{pid}/task")).ok()?;
-    let mut tids: Vec<u32> = dir
-        .flatten()
-        .filter_map(|e| e.file_name().to_str()?.parse().ok())
-        .collect();
-    tids.sort_unstable();
-    let read = |tid: u32, f: &str| {
+    let tids = crate::placement::thread_ids(&pid.to_string());
+    let read = |tid: libc::pid_t, f: &str| {
         std::fs::read_to_string(format!("/proc/{pid}/task/{tid}/{f}"))
             .map(|s| s.trim().to_string())
             .unwrap_or_default()

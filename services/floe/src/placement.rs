@@ -160,6 +160,20 @@ pub fn pin_child(cmd: &mut Command, cpu: usize) {
     }
 }
 
+/// The thread ids of process `pid` (a number, or `self`), ascending, from
+/// `/proc/PID/task` (empty without it, or once the process is gone).
+pub fn thread_ids(pid: &str) -> Vec<libc::pid_t> {
+    let Ok(dir) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
+        return Vec::new();
+    };
+    let mut tids: Vec<libc::pid_t> = dir
+        .flatten()
+        .filter_map(|e| e.file_name().to_str()?.parse().ok())
+        .collect();
+    tids.sort_unstable();
+    tids
+}
+
 /// The affinity the kernel reports for process `pid` (`Cpus_allowed_list`, e.g. `0` or `0-1`).
 pub fn cpus_allowed(pid: u32) -> Option<String> {
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
@@ -183,13 +197,7 @@ pub fn pin_this_process(cpu: usize) -> PinnedProcess {
     let mut done = BTreeSet::new();
     // Twice: a thread started while the first pass ran is caught by the second.
     for _ in 0..2 {
-        let Ok(dir) = std::fs::read_dir("/proc/self/task") else {
-            break;
-        };
-        for tid in dir
-            .flatten()
-            .filter_map(|e| e.file_name().to_str()?.parse::<libc::pid_t>().ok())
-        {
+        for tid in thread_ids("self") {
             if !done.insert(tid) {
                 continue;
             }

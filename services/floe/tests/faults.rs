@@ -115,18 +115,26 @@ impl Run {
 /// with gdb at hand, the stacks of its threads, so that a failure at start-up shows where the
 /// process hangs.
 fn on_hang() -> Option<&'static str> {
-    let gdb = Command::new("gdb")
-        .arg("--version")
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success());
+    static GDB: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let gdb = *GDB.get_or_init(|| {
+        Command::new("gdb")
+            .arg("--version")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success())
+    });
     gdb.then_some(r#"gdb -batch -p "$FLOE_HANG_PID" -ex "thread apply all bt""#)
 }
 
 fn spawn(args: &[String], dir: &Path) -> Child {
+    spawn_on_hang(args, dir, on_hang())
+}
+
+/// [`spawn`] with `FLOE_ON_HANG` set to `on_hang` (unset with `None`).
+fn spawn_on_hang(args: &[String], dir: &Path, on_hang: Option<&str>) -> Child {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_floe"));
-    if let Some(c) = on_hang() {
+    if let Some(c) = on_hang {
         cmd.env("FLOE_ON_HANG", c);
     }
     cmd.args(args)
@@ -406,21 +414,11 @@ fn a_participant_that_hangs_before_it_joins_is_named_with_what_its_threads_wait_
     let hang = "\n[participants.supervisor]\ncommand = [\"sh\", \"-c\", \"sleep 30; :\", \"sh\"]\n";
     std::fs::write(&scenario, src + hang).unwrap();
     let t0 = Instant::now();
-    let child = Command::new(env!("CARGO_BIN_EXE_floe"))
-        .args(run_args(
-            &scenario,
-            &dir,
-            &["--join-timeout", "2", "--no-recorder"],
-        ))
-        .env(
-            "FLOE_ON_HANG",
-            r#"echo "$FLOE_HANG_NAME $FLOE_HANG_PID"; cat "/proc/$FLOE_HANG_PID/comm""#,
-        )
-        .stdin(Stdio::null())
-        .stdout(std::fs::File::create(dir.join("stdout.txt")).unwrap())
-        .stderr(std::fs::File::create(dir.join("stderr.txt")).unwrap())
-        .spawn()
-        .expect("floe starts");
+    let child = spawn_on_hang(
+        &run_args(&scenario, &dir, &["--join-timeout", "2", "--no-recorder"]),
+        &dir,
+        Some(r#"echo "$FLOE_HANG_NAME $FLOE_HANG_PID"; cat "/proc/$FLOE_HANG_PID/comm""#),
+    );
     let r = finish(child, &dir, "floe run with a sleeping supervisor");
     assert_eq!(r.code, 1, "{}", r.stderr);
     assert!(
