@@ -138,6 +138,19 @@ pub struct TickSample {
 /// Every sample of one complete tick, keyed by `participant/topic` (sorted).
 pub type TickSamples = BTreeMap<String, TickSample>;
 
+/// One sample of a complete tick, borrowed ([`TickSink::on_tick_views`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleView<'a> {
+    /// `participant/topic`.
+    pub key: &'a str,
+    pub sender: &'a str,
+    pub topic: &'a str,
+    /// As [`TickSample::encoding`].
+    pub encoding: &'a str,
+    pub flags: u32,
+    pub payload: &'a [u8],
+}
+
 /// Receives every complete tick, in order (the bus log, the recorder, the report writer).
 pub trait TickSink {
     fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples);
@@ -146,6 +159,29 @@ pub trait TickSink {
     /// queue) takes them instead of cloning the map. The collector calls this one.
     fn on_tick_owned(&mut self, tick: u64, sim_time_ns: u64, samples: TickSamples) {
         self.on_tick(tick, sim_time_ns, &samples);
+    }
+
+    /// The same, borrowed: the in-process runner's samples, in ascending key order, still in
+    /// its own buffers. A sink that only copies or reads them (the in-process run's writer and
+    /// recorder threads, the bench's) takes them here without a map being built for it; the
+    /// default builds the map and calls [`TickSink::on_tick_owned`].
+    fn on_tick_views(&mut self, tick: u64, sim_time_ns: u64, samples: &[SampleView<'_>]) {
+        let map = samples
+            .iter()
+            .map(|s| {
+                (
+                    s.key.to_string(),
+                    TickSample {
+                        sender: s.sender.to_string(),
+                        topic: s.topic.to_string(),
+                        encoding: s.encoding.to_string(),
+                        flags: s.flags,
+                        payload: s.payload.to_vec(),
+                    },
+                )
+            })
+            .collect();
+        self.on_tick_owned(tick, sim_time_ns, map);
     }
 
     /// Asked by the in-process runner after every tick it completes: a reason to end the run
@@ -161,6 +197,7 @@ pub trait TickSink {
 pub struct NullSink;
 impl TickSink for NullSink {
     fn on_tick(&mut self, _: u64, _: u64, _: &TickSamples) {}
+    fn on_tick_views(&mut self, _: u64, _: u64, _: &[SampleView<'_>]) {}
 }
 
 /// Counters of samples the clock rejected without ending the run.

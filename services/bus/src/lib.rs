@@ -20,8 +20,8 @@ pub mod zenoh_bus;
 
 pub use digest::RunDigest;
 pub use engine::{
-    ClockDeliveries, NullSink, Offer, Rejections, RunSummary, SampleStore, TickCollector,
-    TickSample, TickSamples, TickSink,
+    ClockDeliveries, NullSink, Offer, Rejections, RunSummary, SampleStore, SampleView,
+    TickCollector, TickSample, TickSamples, TickSink,
 };
 pub use error::{BusError, StepError};
 pub use inprocess::run_in_process;

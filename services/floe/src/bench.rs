@@ -483,6 +483,13 @@ impl floe_bus::TickSink for SizeSink {
             self.samples += 1;
         }
     }
+
+    fn on_tick_views(&mut self, _: u64, _: u64, samples: &[floe_bus::SampleView<'_>]) {
+        for s in samples {
+            self.bytes += s.payload.len() as u64;
+            self.samples += 1;
+        }
+    }
 }
 
 /// What one timed in-process mission measured.

@@ -610,6 +610,24 @@ impl TickSink for RunWriter {
             .collect();
         self.take_tick(tick, &refs);
     }
+
+    /// A sweep's in-process job: the runner's samples read where they are.
+    fn on_tick_views(
+        &mut self,
+        tick: u64,
+        _sim_time_ns: u64,
+        samples: &[floe_bus::SampleView<'_>],
+    ) {
+        let refs: Vec<SampleRef<'_>> = samples
+            .iter()
+            .map(|s| SampleRef {
+                key: s.key,
+                encoding: s.encoding,
+                payload: s.payload,
+            })
+            .collect();
+        self.take_tick(tick, &refs);
+    }
 }
 
 impl RunWriter {

@@ -21,7 +21,7 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 
 use anyhow::{Context, Result};
-use floe_bus::{TickSamples, TickSink};
+use floe_bus::{SampleView, TickSamples, TickSink};
 use floe_recorder::Recorder;
 
 use crate::run::{RunWriter, SampleRef};
@@ -53,11 +53,35 @@ impl TickCopy {
 
     /// Appends one tick, its samples in the map's (key) order.
     fn push(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
+        self.push_all(
+            tick,
+            sim_time_ns,
+            samples
+                .iter()
+                .map(|(key, s)| (key.as_str(), s.encoding.as_str(), s.payload.as_slice())),
+        );
+    }
+
+    /// Appends one tick of borrowed samples, in their (key) order.
+    fn push_views(&mut self, tick: u64, sim_time_ns: u64, samples: &[SampleView<'_>]) {
+        self.push_all(
+            tick,
+            sim_time_ns,
+            samples.iter().map(|s| (s.key, s.encoding, s.payload)),
+        );
+    }
+
+    fn push_all<'a>(
+        &mut self,
+        tick: u64,
+        sim_time_ns: u64,
+        samples: impl Iterator<Item = (&'a str, &'a str, &'a [u8])>,
+    ) {
         let first = self.samples.len();
-        for (key, s) in samples {
+        for (key, encoding, payload) in samples {
             let k = self.put(key.as_bytes());
-            let e = self.put(s.encoding.as_bytes());
-            let p = self.put(&s.payload);
+            let e = self.put(encoding.as_bytes());
+            let p = self.put(payload);
             self.samples.push([k, e, p]);
         }
         self.ticks
@@ -236,6 +260,14 @@ impl TickSink for SinkThreads {
         }
     }
 
+    /// The in-process runner's path: its samples copied straight from its buffers.
+    fn on_tick_views(&mut self, tick: u64, sim_time_ns: u64, samples: &[SampleView<'_>]) {
+        self.batch.push_views(tick, sim_time_ns, samples);
+        if self.batch.len() >= Self::BATCH {
+            self.hand_off();
+        }
+    }
+
     /// As the writer's own ([`RunWriter`]'s `stop`): Ctrl-C or SIGTERM ends the run after the
     /// tick it completed.
     fn stop(&self) -> Option<String> {
@@ -289,6 +321,31 @@ mod tests {
                 (8, 320, "a/x".into(), "floe.x.v1".into(), vec![]),
             ]
         );
+    }
+
+    /// The in-process runner's borrowed samples make the same copy as the map they stand for.
+    #[test]
+    fn borrowed_samples_copy_as_the_map_does() {
+        let mut t0 = TickSamples::new();
+        t0.insert("a/x".into(), sample("x", &[1]));
+        t0.insert("b/y".into(), sample("y", &[2, 3]));
+        let views: Vec<SampleView<'_>> = t0
+            .iter()
+            .map(|(key, s)| SampleView {
+                key,
+                sender: &s.sender,
+                topic: &s.topic,
+                encoding: &s.encoding,
+                flags: s.flags,
+                payload: &s.payload,
+            })
+            .collect();
+        let (mut from_map, mut from_views) = (TickCopy::default(), TickCopy::default());
+        from_map.push(7, 280, &t0);
+        from_views.push_views(7, 280, &views);
+        assert_eq!(from_map.bytes, from_views.bytes);
+        assert_eq!(from_map.samples, from_views.samples);
+        assert_eq!(from_map.ticks, from_views.ticks);
     }
 
     /// Every batch reaches each sink thread, in order, and the sink comes back from join().
