@@ -151,6 +151,20 @@ pub struct SampleView<'a> {
     pub payload: &'a [u8],
 }
 
+impl<'a> SampleView<'a> {
+    /// The view of a map's entry.
+    pub fn of(key: &'a str, s: &'a TickSample) -> SampleView<'a> {
+        SampleView {
+            key,
+            sender: &s.sender,
+            topic: &s.topic,
+            encoding: &s.encoding,
+            flags: s.flags,
+            payload: &s.payload,
+        }
+    }
+}
+
 /// Receives every complete tick, in order (the bus log, the recorder, the report writer).
 pub trait TickSink {
     fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples);

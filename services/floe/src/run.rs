@@ -599,16 +599,12 @@ impl TickSink for RunWriter {
         crate::launch::interrupt_reason()
     }
 
-    fn on_tick(&mut self, tick: u64, _sim_time_ns: u64, samples: &TickSamples) {
-        let refs: Vec<SampleRef<'_>> = samples
+    fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
+        let views: Vec<floe_bus::SampleView<'_>> = samples
             .iter()
-            .map(|(key, s)| SampleRef {
-                key,
-                encoding: &s.encoding,
-                payload: &s.payload,
-            })
+            .map(|(k, s)| floe_bus::SampleView::of(k, s))
             .collect();
-        self.take_tick(tick, &refs);
+        self.on_tick_views(tick, sim_time_ns, &views);
     }
 
     /// A sweep's in-process job: the runner's samples read where they are.

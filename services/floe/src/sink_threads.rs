@@ -51,37 +51,13 @@ impl TickCopy {
         start..self.bytes.len()
     }
 
-    /// Appends one tick, its samples in the map's (key) order.
-    fn push(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
-        self.push_all(
-            tick,
-            sim_time_ns,
-            samples
-                .iter()
-                .map(|(key, s)| (key.as_str(), s.encoding.as_str(), s.payload.as_slice())),
-        );
-    }
-
-    /// Appends one tick of borrowed samples, in their (key) order.
-    fn push_views(&mut self, tick: u64, sim_time_ns: u64, samples: &[SampleView<'_>]) {
-        self.push_all(
-            tick,
-            sim_time_ns,
-            samples.iter().map(|s| (s.key, s.encoding, s.payload)),
-        );
-    }
-
-    fn push_all<'a>(
-        &mut self,
-        tick: u64,
-        sim_time_ns: u64,
-        samples: impl Iterator<Item = (&'a str, &'a str, &'a [u8])>,
-    ) {
+    /// Appends one tick, its samples in their (key) order.
+    fn push(&mut self, tick: u64, sim_time_ns: u64, samples: &[SampleView<'_>]) {
         let first = self.samples.len();
-        for (key, encoding, payload) in samples {
-            let k = self.put(key.as_bytes());
-            let e = self.put(encoding.as_bytes());
-            let p = self.put(payload);
+        for s in samples {
+            let k = self.put(s.key.as_bytes());
+            let e = self.put(s.encoding.as_bytes());
+            let p = self.put(s.payload);
             self.samples.push([k, e, p]);
         }
         self.ticks
@@ -254,15 +230,14 @@ impl SinkThreads {
 
 impl TickSink for SinkThreads {
     fn on_tick(&mut self, tick: u64, sim_time_ns: u64, samples: &TickSamples) {
-        self.batch.push(tick, sim_time_ns, samples);
-        if self.batch.len() >= Self::BATCH {
-            self.hand_off();
-        }
+        let views: Vec<SampleView<'_>> =
+            samples.iter().map(|(k, s)| SampleView::of(k, s)).collect();
+        self.on_tick_views(tick, sim_time_ns, &views);
     }
 
     /// The in-process runner's path: its samples copied straight from its buffers.
     fn on_tick_views(&mut self, tick: u64, sim_time_ns: u64, samples: &[SampleView<'_>]) {
-        self.batch.push_views(tick, sim_time_ns, samples);
+        self.batch.push(tick, sim_time_ns, samples);
         if self.batch.len() >= Self::BATCH {
             self.hand_off();
         }
@@ -290,6 +265,10 @@ mod tests {
         }
     }
 
+    fn views(t: &TickSamples) -> Vec<SampleView<'_>> {
+        t.iter().map(|(k, s)| SampleView::of(k, s)).collect()
+    }
+
     #[test]
     fn a_copy_gives_back_every_tick_and_sample_in_order() {
         let mut copy = TickCopy::with_capacity(2);
@@ -298,8 +277,8 @@ mod tests {
         t0.insert("a/x".into(), sample("x", &[1]));
         let mut t1 = TickSamples::new();
         t1.insert("a/x".into(), sample("x", &[]));
-        copy.push(7, 280, &t0);
-        copy.push(8, 320, &t1);
+        copy.push(7, 280, &views(&t0));
+        copy.push(8, 320, &views(&t1));
         assert_eq!(copy.len(), 2);
         let mut seen = Vec::new();
         copy.for_each(|tick, ns, s| {
@@ -323,31 +302,6 @@ mod tests {
         );
     }
 
-    /// The in-process runner's borrowed samples make the same copy as the map they stand for.
-    #[test]
-    fn borrowed_samples_copy_as_the_map_does() {
-        let mut t0 = TickSamples::new();
-        t0.insert("a/x".into(), sample("x", &[1]));
-        t0.insert("b/y".into(), sample("y", &[2, 3]));
-        let views: Vec<SampleView<'_>> = t0
-            .iter()
-            .map(|(key, s)| SampleView {
-                key,
-                sender: &s.sender,
-                topic: &s.topic,
-                encoding: &s.encoding,
-                flags: s.flags,
-                payload: &s.payload,
-            })
-            .collect();
-        let (mut from_map, mut from_views) = (TickCopy::default(), TickCopy::default());
-        from_map.push(7, 280, &t0);
-        from_views.push_views(7, 280, &views);
-        assert_eq!(from_map.bytes, from_views.bytes);
-        assert_eq!(from_map.samples, from_views.samples);
-        assert_eq!(from_map.ticks, from_views.ticks);
-    }
-
     /// Every batch reaches each sink thread, in order, and the sink comes back from join().
     #[test]
     fn a_sink_thread_takes_every_batch_in_order() {
@@ -358,7 +312,7 @@ mod tests {
         for first in [0u64, 3] {
             let mut b = TickCopy::with_capacity(3);
             for tick in first..first + 3 {
-                b.push(tick, 0, &TickSamples::new());
+                b.push(tick, 0, &[]);
             }
             t.send(&Arc::new(b));
         }
