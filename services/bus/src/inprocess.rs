@@ -120,12 +120,7 @@ pub fn run_in_process(
     let (mut slots, plans) = roster
         .validate()
         .and_then(|_| resolve(roster))
-        .map_err(|e| {
-            (
-                e,
-                TickCollector::new(0, dt_ns).summary(&Rejections::default()),
-            )
-        })?;
+        .map_err(|e| (e, TickCollector::new(0, dt_ns).summary(&none)))?;
     assert_eq!(
         participants.len(),
         roster.participants.len(),

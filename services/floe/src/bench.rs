@@ -478,15 +478,18 @@ struct SizeSink {
 
 impl floe_bus::TickSink for SizeSink {
     fn on_tick(&mut self, _: u64, _: u64, samples: &floe_bus::TickSamples) {
-        for s in samples.values() {
-            self.bytes += s.payload.len() as u64;
-            self.samples += 1;
-        }
+        self.count(samples.values().map(|s| s.payload.len()));
     }
 
     fn on_tick_views(&mut self, _: u64, _: u64, samples: &[floe_bus::SampleView<'_>]) {
-        for s in samples {
-            self.bytes += s.payload.len() as u64;
+        self.count(samples.iter().map(|s| s.payload.len()));
+    }
+}
+
+impl SizeSink {
+    fn count(&mut self, sizes: impl Iterator<Item = usize>) {
+        for n in sizes {
+            self.bytes += n as u64;
             self.samples += 1;
         }
     }
