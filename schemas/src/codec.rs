@@ -12,6 +12,7 @@
 use serde::{de::DeserializeOwned, Deserialize, Serialize};
 
 use crate::describe::Describe;
+use crate::wire::{Reader, Wire};
 
 /// The schema version carried by every envelope. Bump it when any type's layout changes.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -54,11 +55,20 @@ fn decode_err(e: bincode::error::DecodeError) -> CodecError {
     }
 }
 
-/// Encodes any serde value with floe's bincode configuration.
-pub fn encode<T: Serialize>(value: &T) -> Result<Vec<u8>, CodecError> {
-    // bincode's `encode_to_vec` starts from an empty `Vec` and doubles it from 8 bytes: seven
-    // reallocations for a 1 KiB sample (a plant truth), ≈ 8 % of an in-process mission. Most
-    // samples fit in the first block; a larger one (a journal) grows from there.
+/// Encodes a value in floe's bincode configuration through the bus's own codec
+/// ([`crate::wire`], implemented for every bus type by [`crate::schema_struct`] and
+/// [`crate::schema_enum`]): the bytes serde writes ([`encode_serde`]), without its visitors.
+/// Infallible for these types; the `Result` is the codec's signature.
+pub fn encode<T: Wire>(value: &T) -> Result<Vec<u8>, CodecError> {
+    // Most samples fit in the first block; a larger one (a journal) grows from there (from an
+    // empty `Vec`, a 1 KiB plant truth took seven reallocations, ≈ 8 % of an in-process
+    // mission).
+    Ok(crate::wire::to_vec(value, ENCODE_BLOCK_B))
+}
+
+/// [`encode`] through serde: the reference the native codec is held to, and the codec of a
+/// serde type that has no bincode `Encode`.
+pub fn encode_serde<T: Serialize>(value: &T) -> Result<Vec<u8>, CodecError> {
     let mut out = VecOut(Vec::with_capacity(ENCODE_BLOCK_B));
     bincode::serde::encode_into_writer(value, &mut out, config())
         .map_err(|e| CodecError::Encode(e.to_string()))?;
@@ -79,27 +89,50 @@ impl bincode::enc::write::Writer for VecOut {
     }
 }
 
-/// Decodes a complete value; trailing bytes are an error.
-pub fn decode<T: DeserializeOwned>(bytes: &[u8], what: &'static str) -> Result<T, CodecError> {
+/// Decodes a complete value; trailing bytes are an error. Through the bus's own codec, as
+/// [`encode`]; [`decode_serde`] is the same through serde.
+pub fn decode<T: Wire>(bytes: &[u8], what: &'static str) -> Result<T, CodecError> {
+    check_size(bytes)?;
+    let mut r = crate::wire::Reader::new(bytes);
+    let value = T::get(&mut r)?;
+    complete(bytes, r.position(), what)?;
+    Ok(value)
+}
+
+/// [`decode`] through serde (see [`encode_serde`]).
+pub fn decode_serde<T: DeserializeOwned>(
+    bytes: &[u8],
+    what: &'static str,
+) -> Result<T, CodecError> {
+    check_size(bytes)?;
+    let (value, used) =
+        bincode::serde::decode_from_slice::<T, _>(bytes, config()).map_err(decode_err)?;
+    complete(bytes, used, what)?;
+    Ok(value)
+}
+
+fn check_size(bytes: &[u8]) -> Result<(), CodecError> {
     if bytes.len() > MAX_SAMPLE_BYTES {
         return Err(CodecError::Oversized {
             len: bytes.len(),
             max: MAX_SAMPLE_BYTES,
         });
     }
-    let (value, used) =
-        bincode::serde::decode_from_slice::<T, _>(bytes, config()).map_err(decode_err)?;
+    Ok(())
+}
+
+fn complete(bytes: &[u8], used: usize, what: &'static str) -> Result<(), CodecError> {
     if used != bytes.len() {
         return Err(CodecError::TrailingBytes {
             what,
             extra: bytes.len() - used,
         });
     }
-    Ok(value)
+    Ok(())
 }
 
 /// A type that travels on the bus: its name, the participant that sends it and its topic.
-pub trait BusSample: Serialize + DeserializeOwned + Describe {
+pub trait BusSample: Serialize + DeserializeOwned + Wire + Describe {
     /// The type name, as in the schema description.
     const NAME: &'static str;
     /// The participant that publishes it (second-to-last key segment).
@@ -208,6 +241,34 @@ pub struct Envelope {
     pub payload: Vec<u8>,
 }
 
+impl Wire for Envelope {
+    const MIN_BYTES: usize = 4 + 3 * 8 + 8 + 8 + 4 + 8;
+    #[inline]
+    fn put(&self, out: &mut Vec<u8>) {
+        self.schema_version.put(out);
+        self.session.put(out);
+        self.sender.put(out);
+        self.topic.put(out);
+        self.tick.put(out);
+        self.sim_time_ns.put(out);
+        self.flags.put(out);
+        self.payload.put(out);
+    }
+    #[inline]
+    fn get(r: &mut Reader<'_>) -> Result<Self, CodecError> {
+        Ok(Envelope {
+            schema_version: Wire::get(r)?,
+            session: Wire::get(r)?,
+            sender: Wire::get(r)?,
+            topic: Wire::get(r)?,
+            tick: Wire::get(r)?,
+            sim_time_ns: Wire::get(r)?,
+            flags: Wire::get(r)?,
+            payload: Wire::get(r)?,
+        })
+    }
+}
+
 impl Envelope {
     /// Encodes the envelope.
     pub fn to_bytes(&self) -> Result<Vec<u8>, CodecError> {
@@ -275,23 +336,23 @@ mod tests {
     #[test]
     fn byte_blocks_are_sequences_on_the_wire() {
         for v in [vec![], vec![7], (0..=255u8).collect::<Vec<_>>()] {
-            let seq = encode(&AsSeq { a: 1, v: v.clone() }).unwrap();
-            let block = encode(&AsBlock { a: 1, v: v.clone() }).unwrap();
+            let seq = encode_serde(&AsSeq { a: 1, v: v.clone() }).unwrap();
+            let block = encode_serde(&AsBlock { a: 1, v: v.clone() }).unwrap();
             assert_eq!(seq, block);
-            let back: AsBlock = decode(&seq, "AsBlock").unwrap();
+            let back: AsBlock = decode_serde(&seq, "AsBlock").unwrap();
             assert_eq!(back.v, v);
             let json = serde_json::to_string(&AsBlock { a: 1, v: v.clone() }).unwrap();
             assert_eq!(json, serde_json::to_string(&AsSeq { a: 1, v }).unwrap());
             assert_eq!(serde_json::from_str::<AsBlock>(&json).unwrap().a, 1);
         }
-        let mut short = encode(&AsBlock {
+        let mut short = encode_serde(&AsBlock {
             a: 1,
             v: vec![1, 2, 3],
         })
         .unwrap();
         short.pop();
         assert!(matches!(
-            decode::<AsBlock>(&short, "AsBlock"),
+            decode_serde::<AsBlock>(&short, "AsBlock"),
             Err(CodecError::Truncated(_))
         ));
     }

@@ -146,6 +146,20 @@ macro_rules! schema_struct {
         pub struct $name {
             $( $(#[doc = $fdoc])* $(#[serde $sattr])? pub $field: $ty ),*
         }
+        impl $crate::wire::Wire for $name {
+            const MIN_BYTES: usize = 0 $(+ <$ty as $crate::wire::Wire>::MIN_BYTES)*;
+            #[inline]
+            fn put(&self, out: &mut Vec<u8>) {
+                $( $crate::wire::Wire::put(&self.$field, out); )*
+            }
+            #[inline]
+            fn get(
+                r: &mut $crate::wire::Reader<'_>,
+            ) -> Result<Self, $crate::codec::CodecError> {
+                // Struct fields are evaluated in the order written: the wire order.
+                Ok(Self { $( $field: $crate::wire::Wire::get(r)? ),* })
+            }
+        }
         impl $crate::describe::Describe for $name {
             fn type_ref() -> $crate::describe::TypeRef {
                 $crate::describe::TypeRef::Named { name: stringify!($name) }
@@ -189,6 +203,26 @@ macro_rules! schema_enum {
             /// The variant's name as written in the schema description.
             pub fn name(self) -> &'static str {
                 match self { $($name::$variant => stringify!($variant)),* }
+            }
+        }
+        impl $crate::wire::Wire for $name {
+            const MIN_BYTES: usize = 4;
+            #[inline]
+            fn put(&self, out: &mut Vec<u8>) {
+                $crate::wire::Wire::put(&(*self as u32), out);
+            }
+            #[inline]
+            fn get(
+                r: &mut $crate::wire::Reader<'_>,
+            ) -> Result<Self, $crate::codec::CodecError> {
+                let at = r.position();
+                let i = <u32 as $crate::wire::Wire>::get(r)?;
+                Self::ALL.get(i as usize).copied().ok_or_else(|| {
+                    $crate::codec::CodecError::Garbage(format!(
+                        "{} has no variant {i} (byte {at})",
+                        stringify!($name)
+                    ))
+                })
             }
         }
         impl $crate::describe::Describe for $name {

@@ -11,8 +11,10 @@ fn json<T: Serialize>(v: &T) -> Value {
     serde_json::to_value(v).expect("golden value serialises")
 }
 
+/// Through serde, the reference codec: the bus's own ([`encode`], bincode's `Encode`) is held
+/// to these bytes by `tests/contract.rs`.
 fn bytes<T: Serialize>(v: &T) -> Vec<u8> {
-    encode(v).expect("golden value encodes")
+    encode_serde(v).expect("golden value encodes")
 }
 
 fn entry<T: Serialize>(name: &'static str, v: &T) -> (&'static str, Vec<u8>, Value) {

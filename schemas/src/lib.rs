@@ -23,10 +23,11 @@
 pub mod codec;
 pub mod describe;
 pub mod samples;
+pub mod wire;
 
 pub use codec::{
-    decode, encode, encoding_schema, key, BusSample, CodecError, Envelope, FLAG_END_OF_RUN,
-    MAX_SAMPLE_BYTES, SCHEMA_VERSION,
+    decode, decode_serde, encode, encode_serde, encoding_schema, key, BusSample, CodecError,
+    Envelope, FLAG_END_OF_RUN, MAX_SAMPLE_BYTES, SCHEMA_VERSION,
 };
 pub use samples::clock::{
     ClockState, JournalSample, JournalTick, OutputBatch, StepGrant, TickJournal,

@@ -46,9 +46,26 @@ fn golden_vectors_are_up_to_date_and_round_trip() {
             serde_json::from_str(&std::fs::read_to_string(&js).unwrap_or_default()).unwrap();
         assert_eq!(on_disk_json, value, "golden/{name}.json is stale");
     }
-    // Decode and re-encode each: byte-for-byte identical.
-    fn rt<T: serde::Serialize + serde::de::DeserializeOwned>(b: &[u8]) -> Vec<u8> {
-        encode(&decode::<T>(b, "golden").unwrap()).unwrap()
+    // Decode and re-encode each: byte-for-byte identical, through bincode's own codec (the
+    // bus's) and through serde (the golden files' reference), in every combination.
+    fn rt<T>(b: &[u8]) -> Vec<u8>
+    where
+        T: serde::Serialize + serde::de::DeserializeOwned + wire::Wire,
+    {
+        let native = decode::<T>(b, "golden").unwrap();
+        let via_serde = decode_serde::<T>(b, "golden").unwrap();
+        let again = encode(&native).unwrap();
+        assert_eq!(
+            encode(&via_serde).unwrap(),
+            again,
+            "serde-decoded, encoded natively"
+        );
+        assert_eq!(
+            encode_serde(&native).unwrap(),
+            again,
+            "decoded natively, encoded by serde"
+        );
+        again
     }
     for (name, bytes, _) in golden::all() {
         let again = match name {

@@ -36,12 +36,16 @@ fn config() -> Config {
 /// Decodes `bytes` as the type named `name` (every bus sample type and the envelope) and
 /// re-encodes what decoded.
 fn decode_as(name: &str, bytes: &[u8]) -> Result<Vec<u8>, CodecError> {
-    fn go<T: serde::Serialize + serde::de::DeserializeOwned>(
-        b: &[u8],
-        what: &'static str,
-    ) -> Result<Vec<u8>, CodecError> {
-        let v: T = decode(b, what)?;
-        encode(&v)
+    // Through bincode's own codec (the bus's) and through serde (the golden files'
+    // reference): both must take the same bytes to the same bytes, or reject them alike.
+    fn go<T>(b: &[u8], what: &'static str) -> Result<Vec<u8>, CodecError>
+    where
+        T: serde::Serialize + serde::de::DeserializeOwned + wire::Wire,
+    {
+        let native = decode::<T>(b, what).and_then(|v| encode(&v));
+        let via_serde = decode_serde::<T>(b, what).and_then(|v| encode_serde(&v));
+        same_outcome(what, &native, &via_serde);
+        native
     }
     match name {
         "PlantTruth" => go::<PlantTruth>(bytes, "PlantTruth"),
@@ -53,8 +57,37 @@ fn decode_as(name: &str, bytes: &[u8]) -> Result<Vec<u8>, CodecError> {
         "TickJournal" => go::<TickJournal>(bytes, "TickJournal"),
         "OutputBatch" => go::<OutputBatch>(bytes, "OutputBatch"),
         "ChainValue" => go::<ChainValue>(bytes, "ChainValue"),
-        "Envelope" => Envelope::from_bytes(bytes).and_then(|e| e.to_bytes()),
+        "Envelope" => {
+            let native = Envelope::from_bytes(bytes).and_then(|e| e.to_bytes());
+            // The size and version checks come before the decoder; past them, serde's agrees.
+            let header_ok = bytes.len() >= 4
+                && bytes.len() <= MAX_SAMPLE_BYTES
+                && bytes[..4] == SCHEMA_VERSION.to_le_bytes();
+            if header_ok {
+                let via_serde =
+                    decode_serde::<Envelope>(bytes, "envelope").and_then(|e| encode_serde(&e));
+                same_outcome("envelope", &native, &via_serde);
+            }
+            native
+        }
         other => panic!("no decoder for {other}"),
+    }
+}
+
+/// The native and the serde codec agree: the same bytes back, or the same kind of error.
+fn same_outcome(
+    what: &str,
+    native: &Result<Vec<u8>, CodecError>,
+    via_serde: &Result<Vec<u8>, CodecError>,
+) {
+    match (native, via_serde) {
+        (Ok(a), Ok(b)) => assert_eq!(a, b, "{what}: the codecs re-encode differently"),
+        (Err(a), Err(b)) => assert_eq!(
+            std::mem::discriminant(a),
+            std::mem::discriminant(b),
+            "{what}: native error {a}, serde error {b}"
+        ),
+        _ => panic!("{what}: native {native:?}, serde {via_serde:?}"),
     }
 }
 
