@@ -24,7 +24,9 @@
 //!    taken on the thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`), so that other processes on a
 //!    shared machine do not count; the MPC's wall p99 is printed beside it. Reading that clock
 //!    is a system call (0.77 µs on a VM), so the timer's own cost, measured in the same run on
-//!    empty calls, is subtracted from every step;
+//!    empty calls, is subtracted from every step. The plant alone (issue 10's "plant alone")
+//!    is also timed in its own loop on the mission's commands ([`plant_alone`]): the same
+//!    participant and workload, without the other services between its steps;
 //! 4. `floe sweep` of `--sweep-seeds` seeds of `uhi-risk-willing` with one and with two jobs;
 //! 5. the peak resident memory (VmHWM at exit) of each service process and of the clock in the
 //!    distributed `uhi-general` run;
@@ -469,30 +471,101 @@ fn timer_overhead() -> (f64, f64) {
     (quantile(&mut wall, 0.5), quantile(&mut cpu, 0.5))
 }
 
-/// Mean payload bytes per sample (a sink).
+/// Mean payload bytes per sample, and the plant's inputs and outputs for [`plant_alone`] (a
+/// sink).
 #[derive(Default)]
 struct SizeSink {
     bytes: u64,
     samples: u64,
+    /// The controller's command of every tick (the plant reads tick k−1's at tick k).
+    commands: Vec<Vec<u8>>,
+    /// The plant's truth of every tick, hashed.
+    truths: Vec<u64>,
 }
 
 impl floe_bus::TickSink for SizeSink {
     fn on_tick(&mut self, _: u64, _: u64, samples: &floe_bus::TickSamples) {
-        self.count(samples.values().map(|s| s.payload.len()));
+        let views: Vec<_> = samples
+            .iter()
+            .map(|(k, s)| floe_bus::SampleView::of(k, s))
+            .collect();
+        self.on_tick_views(0, 0, &views);
     }
 
     fn on_tick_views(&mut self, _: u64, _: u64, samples: &[floe_bus::SampleView<'_>]) {
-        self.count(samples.iter().map(|s| s.payload.len()));
+        for s in samples {
+            self.bytes += s.payload.len() as u64;
+            self.samples += 1;
+            match s.key {
+                "controller/command" => self.commands.push(s.payload.to_vec()),
+                "plant/truth" => self.truths.push(fnv(s.payload)),
+                _ => {}
+            }
+        }
     }
 }
 
-impl SizeSink {
-    fn count(&mut self, sizes: impl Iterator<Item = usize>) {
-        for n in sizes {
-            self.bytes += n as u64;
-            self.samples += 1;
+/// FNV-1a 64 of some bytes (checks that [`plant_alone`] computed what the mission did).
+fn fnv(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// Passes of [`plant_alone`]; the median counts.
+const PLANT_ALONE_PASSES: usize = 5;
+
+/// The plant alone (issue 10: "plant alone ≥ 20,000× real time"): the plant participant as
+/// the mission built it, stepped in its own loop on the commands the controller sent in the
+/// timed mission (decode, core, encode: everything its process does but the bus), timed by
+/// the thread's CPU clock around the whole loop, so no timer sits between steps. Returns the
+/// median steps per CPU second over [`PLANT_ALONE_PASSES`] passes. The first pass checks every
+/// truth against the mission's, so the workload is the mission's, tick for tick.
+fn plant_alone(path: &std::path::Path, sink: &SizeSink) -> anyhow::Result<f64> {
+    let s = crate::scenario::Scenario::load(path).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let base = path.parent().unwrap_or(std::path::Path::new("."));
+    let roster = crate::services::roster(vec![]);
+    let specs = &roster
+        .get("plant")
+        .ok_or_else(|| anyhow::anyhow!("the roster has no plant"))?
+        .inputs;
+    anyhow::ensure!(
+        sink.commands.len() == sink.truths.len() && !sink.truths.is_empty(),
+        "the timed mission recorded {} commands and {} truths",
+        sink.commands.len(),
+        sink.truths.len()
+    );
+    let mut rates = Vec::with_capacity(PLANT_ALONE_PASSES);
+    for pass in 0..PLANT_ALONE_PASSES {
+        let mut plant = crate::services::build(&s, base, "plant")?;
+        let ticks = sink.truths.len() as u64;
+        let mut outs = Vec::with_capacity(if pass == 0 { ticks as usize } else { 0 });
+        let c0 = thread_cpu_s();
+        for k in 0..ticks {
+            let payloads = [(k > 0).then(|| sink.commands[k as usize - 1].as_slice())];
+            let inputs = floe_bus::Inputs {
+                specs,
+                payloads: &payloads,
+            };
+            let out = plant
+                .step(k, k * s.dt_ns(), &inputs)
+                .map_err(|e| anyhow::anyhow!("plant alone, tick {k}: {e}"))?;
+            if pass == 0 {
+                outs.push(out);
+            } else {
+                std::hint::black_box(out);
+            }
         }
+        let cpu = thread_cpu_s() - c0;
+        for (k, out) in outs.iter().enumerate() {
+            anyhow::ensure!(
+                out.len() == 1 && fnv(&out[0].payload) == sink.truths[k],
+                "plant alone: tick {k}'s truth differs from the timed mission's"
+            );
+        }
+        rates.push(ticks as f64 / cpu.max(1e-12));
     }
+    Ok(median(&rates))
 }
 
 /// What one timed in-process mission measured.
@@ -504,6 +577,8 @@ struct TimedMission {
     dt_s: f64,
     /// MPC solve period in ticks.
     mpc_every: u64,
+    /// What the sink kept (the plant's commands and truths).
+    sink: SizeSink,
 }
 
 /// Times every service's step in an in-process run of `path`.
@@ -543,6 +618,7 @@ fn timed_mission(path: &std::path::Path, overhead: (f64, f64)) -> anyhow::Result
         mean_bytes: sink.bytes as f64 / sink.samples.max(1) as f64,
         dt_s: s.scenario.dt_s,
         mpc_every: (s.controller.mpc.dt_s / s.scenario.dt_s).round().max(1.0) as u64,
+        sink,
     })
 }
 
@@ -734,6 +810,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
         m.times[i].len() as f64 / total.max(1e-12)
     };
     let plant_sps = steps_per_s(&general, 0);
+    let plant_alone_sps = plant_alone(&scen("uhi-general"), &general.sink)?;
     let sensors_sps = steps_per_s(&general, 1);
     let ekf_sps = steps_per_s(&general, 2);
     let controller_pid_sps = steps_per_s(&general, 3);
@@ -1019,9 +1096,14 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
         overhead.0 * 1e6
     ));
     let plant_rtf = plant_sps * general.dt_s;
+    let plant_alone_rtf = plant_alone_sps * general.dt_s;
     line(format!(
-        "| plant step (core + codec, uhi-general), per CPU second | {plant_sps:.0} steps/s = {plant_rtf:.0}× real time | ≥ 20,000× | {} |",
-        yes(plant_rtf >= 20_000.0)
+        "| plant alone: its participant (decode, core, encode) in its own loop on the mission's {} commands, median of {PLANT_ALONE_PASSES} passes, per CPU second | {plant_alone_sps:.0} steps/s = {plant_alone_rtf:.0}× real time | ≥ 20,000× | {} |",
+        general.sink.commands.len(),
+        yes(plant_alone_rtf >= 20_000.0)
+    ));
+    line(format!(
+        "| plant step in the mission (core + codec, uhi-general, the other services between its steps), per CPU second | {plant_sps:.0} steps/s = {plant_rtf:.0}× real time | — | — |"
     ));
     line(format!(
         "| sensors step, per CPU second | {sensors_sps:.0} steps/s | — | — |"
@@ -1117,6 +1199,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
         },
         "cores": {
             "plant_steps_per_s": plant_sps, "plant_rtf": plant_rtf,
+            "plant_alone_steps_per_s": plant_alone_sps, "plant_alone_rtf": plant_alone_rtf,
             "sensors_steps_per_s": sensors_sps, "estimator_steps_per_s": ekf_sps,
             "controller_pid_steps_per_s": controller_pid_sps, "supervisor_steps_per_s": supervisor_sps,
             "mpc_tick_cpu_p50_ms": mpc_p50 * 1e3, "mpc_tick_cpu_p99_ms": mpc_p99 * 1e3,
