@@ -22,20 +22,43 @@ pub fn push_f64(out: &mut String, x: f64) {
     // differ only on a tie, `x` exactly half-way between two such candidates: ryu rounds half
     // to even, `core::fmt` half up (`1000 + 2⁻¹⁴`: ryu `…0610351562`, `Display` `…0610351563`).
     // Ties are told apart exactly, see [`may_tie`], and go through `core::fmt` too.
-    if s.as_bytes().contains(&b'e') || may_tie(x, s) {
-        use std::fmt::Write as _;
-        let _ = write!(out, "{x}");
+    //
+    // One pass over ryu's few bytes finds both what decides the path (an exponent) and the
+    // decimals the tie test needs (`contains`, `split_once` and `strip_suffix` were three
+    // scans, a quarter of the run writer's instructions).
+    let b = s.as_bytes();
+    let mut dot = None;
+    for (i, &c) in b.iter().enumerate() {
+        match c {
+            b'.' => dot = Some(i),
+            b'e' => return push_display(out, x),
+            _ => {}
+        }
+    }
+    let decimals = dot.map_or(0, |d| b.len() - d - 1);
+    if may_tie(x, decimals) {
+        return push_display(out, x);
+    }
+    if decimals == 1 && b[b.len() - 1] == b'0' {
+        out.push_str(&s[..s.len() - 2]);
     } else {
-        out.push_str(s.strip_suffix(".0").unwrap_or(s));
+        out.push_str(s);
     }
 }
 
+/// `format!("{x}")` appended (the exponent and tie cases of [`push_f64`]).
+#[cold]
+fn push_display(out: &mut String, x: f64) {
+    use std::fmt::Write as _;
+    let _ = write!(out, "{x}");
+}
+
 /// True when `x` may lie exactly half-way between two candidates of the digits ryu wrote
-/// (`s`, plain decimal). Then, with the candidates' `k` decimals, `x = c + 5·10^-(k+1)` has
+/// (plain decimal, `decimals` after its point). Then, with the candidates' `k` decimals, `x = c + 5·10^-(k+1)` has
 /// exactly `k + 1` decimals; and a dyadic `x = M·2^E` (`M` odd, `E < 0`) has exactly `−E`. So
 /// a tie needs `k + 1 = −E`, and ryu wrote `k` decimals (a candidate ending in 0 would have
 /// been shorter, and then the unique answer of both). Integers (`E ≥ 0`) are exact: no tie.
-fn may_tie(x: f64, s: &str) -> bool {
+fn may_tie(x: f64, decimals: usize) -> bool {
     let bits = x.to_bits();
     let biased = ((bits >> 52) & 0x7ff) as i32;
     if biased == 0 {
@@ -47,8 +70,7 @@ fn may_tie(x: f64, s: &str) -> bool {
     if e >= 0 {
         return false;
     }
-    let decimals = s.split_once('.').map_or(0, |(_, f)| f.len()) as i32;
-    decimals + 1 == -e
+    decimals as i32 + 1 == -e
 }
 
 #[cfg(test)]
