@@ -272,7 +272,12 @@ fn killed_or_frozen_services_end_the_run_within_the_bound_naming_service_and_tic
         let service = SERVICES[trial % 5];
         let kill = (trial / 5) % 2 == 0;
         x = splitmix64(x);
-        let at = 20 + x % 1200;
+        // The clock's watchdog injects at its first check (every 50 ms) at or after `at`, and a
+        // service computes up to a grant window (64 ticks) past the clock: a fault injected in
+        // the last 50 ms + 64 ticks of the run can land after the service has finished, and the
+        // run then ends cleanly (seen at ≈ 5,000 ticks/s with `at` = 1192 of 1,500). Faults
+        // fall by tick 819, which leaves 681 ticks: enough up to ≈ 12,000 ticks/s.
+        let at = 20 + x % 800;
         let dir = base.join(format!("t{trial:02}"));
         std::fs::create_dir_all(&dir).unwrap();
         let fault = format!("{service}@{at}");
