@@ -461,47 +461,70 @@ fn keel_profile(cfg: &IceConfig, keel: &Keel, along: f64, lateral: f64) -> Optio
     }
 }
 
-/// Generate the field: level ice on every node, then each keel rasterised over the band
-/// of nodes within its maximum half-width, combined by max.
-pub fn generate(cfg: &IceConfig) -> Result<GeneratedIce, IceError> {
-    let draws = draw(cfg)?;
+/// Most threads [`generate`] fills rows on.
+pub const GENERATE_THREADS: usize = 2;
+
+/// Fills the rows `first_row ..` of the grid held in `d` (`cols` nodes a row, level draft
+/// already in every node): the roughness waves, the clamp at 0, then the keels.
+fn fill_rows(cfg: &IceConfig, draws: &IceDraws, first_row: usize, cols: usize, d: &mut [f64]) {
     let a = &cfg.area;
     let h = cfg.grid_spacing_m;
-    let rows = ((a.n_max_m - a.n_min_m) / h + 1e-9).floor() as usize + 1;
-    let cols = ((a.e_max_m - a.e_min_m) / h + 1e-9).floor() as usize + 1;
     // Level ice row by row: each wave sin(k_N N + k_E E + φ) advances along a row by the
     // fixed angle k_E h, so it is rotated by angle addition instead of calling sin per node
     // (rounding drift over a row of 10⁴ nodes stays ~1e-12 m; deterministic).
-    let mut d = vec![cfg.level.draft_m; rows * cols];
     let steps: Vec<(f64, f64)> = draws
         .roughness
         .iter()
         .map(|w| (TAU * w.direction_rad.sin() / w.wavelength_m * h).sin_cos())
         .collect();
-    for i in 0..rows {
-        let n = a.n_min_m + i as f64 * h;
-        let row = &mut d[i * cols..(i + 1) * cols];
+    let keels: Vec<(f64, f64)> = draws
+        .keels
+        .iter()
+        .map(|k| k.direction_rad.sin_cos())
+        .collect();
+    // The waves go over two rows at once: the rotation along a row is a chain of dependent
+    // multiplications, and two independent chains keep the CPU's units busy (each node gets
+    // the same operations in the same order as row by row).
+    for (p, pair) in d.chunks_mut(2 * cols).enumerate() {
+        let i = first_row + 2 * p;
+        let (r0, r1) = pair.split_at_mut(cols.min(pair.len()));
         for (w, &(sd, cd)) in draws.roughness.iter().zip(&steps) {
             let (s, c) = w.direction_rad.sin_cos();
-            let (mut sv, mut cv) =
-                (TAU * (n * c + a.e_min_m * s) / w.wavelength_m + w.phase_rad).sin_cos();
-            for x in row.iter_mut() {
-                *x += w.amplitude_m * sv;
-                let s_next = sv * cd + cv * sd;
-                cv = cv * cd - sv * sd;
-                sv = s_next;
+            let start = |i: usize| {
+                let n = a.n_min_m + i as f64 * h;
+                (TAU * (n * c + a.e_min_m * s) / w.wavelength_m + w.phase_rad).sin_cos()
+            };
+            let (mut sv0, mut cv0) = start(i);
+            if r1.is_empty() {
+                for x in r0.iter_mut() {
+                    *x += w.amplitude_m * sv0;
+                    let s_next = sv0 * cd + cv0 * sd;
+                    cv0 = cv0 * cd - sv0 * sd;
+                    sv0 = s_next;
+                }
+                continue;
+            }
+            let (mut sv1, mut cv1) = start(i + 1);
+            for (x0, x1) in r0.iter_mut().zip(r1.iter_mut()) {
+                *x0 += w.amplitude_m * sv0;
+                *x1 += w.amplitude_m * sv1;
+                let s0 = sv0 * cd + cv0 * sd;
+                let s1 = sv1 * cd + cv1 * sd;
+                cv0 = cv0 * cd - sv0 * sd;
+                cv1 = cv1 * cd - sv1 * sd;
+                sv0 = s0;
+                sv1 = s1;
             }
         }
+    }
+    for (r, row) in d.chunks_mut(cols).enumerate() {
+        let n = a.n_min_m + (first_row + r) as f64 * h;
         for x in row.iter_mut() {
             *x = x.max(0.0);
         }
-    }
-    for keel in &draws.keels {
-        let (sb, cb) = keel.direction_rad.sin_cos();
-        let hw = 0.5 * keel.width_m;
-        let [pn, pe] = keel.axis_point_ne_m;
-        for i in 0..rows {
-            let n = a.n_min_m + i as f64 * h;
+        for (keel, &(sb, cb)) in draws.keels.iter().zip(&keels) {
+            let hw = 0.5 * keel.width_m;
+            let [pn, pe] = keel.axis_point_ne_m;
             let dn = n - pn;
             // lateral = −dn sb + de cb; |lateral| < hw.
             let (jlo, jhi) = if cb.abs() > 1e-12 {
@@ -519,12 +542,11 @@ pub fn generate(cfg: &IceConfig) -> Result<GeneratedIce, IceError> {
             } else {
                 continue;
             };
-            for j in jlo..=jhi {
+            for (j, slot) in row.iter_mut().enumerate().take(jhi + 1).skip(jlo) {
                 let de = a.e_min_m + j as f64 * h - pe;
                 let along = dn * cb + de * sb;
                 let lateral = (-dn * sb + de * cb).abs();
                 if let Some(kd) = keel_profile(cfg, keel, along, lateral) {
-                    let slot = &mut d[i * cols + j];
                     if kd > *slot {
                         *slot = kd;
                     }
@@ -532,9 +554,102 @@ pub fn generate(cfg: &IceConfig) -> Result<GeneratedIce, IceError> {
             }
         }
     }
+}
+
+/// Generate the field: level ice on every node, then each keel rasterised over the band
+/// of nodes within its maximum half-width, combined by max.
+///
+/// Rows are independent (a node's value depends only on its own position and the draws), so
+/// they are filled in up to [`GENERATE_THREADS`] bands of rows on threads of their own: the
+/// same values on any number of threads (the keels combine by max, which does not depend on
+/// their order). The generation is part of every run's start, inside the wall time that a
+/// run's real-time factor divides by.
+pub fn generate(cfg: &IceConfig) -> Result<GeneratedIce, IceError> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, GENERATE_THREADS);
+    generate_on(cfg, threads)
+}
+
+/// [`generate`] on `threads` threads (at least one).
+fn generate_on(cfg: &IceConfig, threads: usize) -> Result<GeneratedIce, IceError> {
+    let draws = draw(cfg)?;
+    let a = &cfg.area;
+    let h = cfg.grid_spacing_m;
+    let rows = ((a.n_max_m - a.n_min_m) / h + 1e-9).floor() as usize + 1;
+    let cols = ((a.e_max_m - a.e_min_m) / h + 1e-9).floor() as usize + 1;
+    let mut d = vec![cfg.level.draft_m; rows * cols];
+    // Below a hundred thousand nodes a thread costs more than it saves.
+    let threads = if rows * cols < 100_000 {
+        1
+    } else {
+        threads.max(1)
+    };
+    let band = rows.div_ceil(threads);
+    std::thread::scope(|scope| {
+        let mut bands = d.chunks_mut(band * cols).enumerate();
+        let first = bands.next();
+        for (b, rows_of_band) in bands {
+            let draws = &draws;
+            scope.spawn(move || fill_rows(cfg, draws, b * band, cols, rows_of_band));
+        }
+        if let Some((_, rows_of_band)) = first {
+            fill_rows(cfg, &draws, 0, cols, rows_of_band);
+        }
+    });
     let grid = IceGrid::new(a.n_min_m, a.e_min_m, h, rows, cols, d, cfg.outside)?;
     Ok(GeneratedIce {
         field: IceField::from_grid(grid, Some(cfg.freeboard_m))?,
         draws,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ice::IceSource;
+
+    fn drafts(g: &GeneratedIce) -> Vec<u64> {
+        match g.field.source() {
+            IceSource::Grid(grid) => grid.drafts().iter().map(|x| x.to_bits()).collect(),
+            IceSource::Flat { .. } => panic!("a generated field is a grid"),
+        }
+    }
+
+    /// The rows are independent: any number of threads (bands of odd and even length, a last
+    /// band shorter than the others) gives the same bits, and every node is the pointwise
+    /// formula's value (level ice with its waves, clamped, then the deepest keel) to within
+    /// the angle addition's rounding.
+    #[test]
+    fn any_number_of_threads_gives_the_same_field_as_the_pointwise_formula() {
+        let cfg = IceConfig::thesis_like(1);
+        let one = generate_on(&cfg, 1).unwrap();
+        let bits = drafts(&one);
+        for threads in [2, 3, 7] {
+            assert!(
+                drafts(&generate_on(&cfg, threads).unwrap()) == bits,
+                "{threads} threads"
+            );
+        }
+        let IceSource::Grid(grid) = one.field.source() else {
+            unreachable!()
+        };
+        let (rows, cols) = (grid.rows(), grid.cols());
+        let h = cfg.grid_spacing_m;
+        let mut worst = 0.0_f64;
+        for i in (0..rows).step_by(37) {
+            for j in (0..cols).step_by(23) {
+                let n = cfg.area.n_min_m + i as f64 * h;
+                let e = cfg.area.e_min_m + j as f64 * h;
+                let want = one
+                    .draws
+                    .keels
+                    .iter()
+                    .filter_map(|k| keel_draft(&cfg, k, n, e))
+                    .fold(level_draft(&cfg, &one.draws, n, e), f64::max);
+                worst = worst.max((grid.node(i, j) - want).abs());
+            }
+        }
+        assert!(worst < 1e-9, "largest difference {worst} m");
+    }
 }
