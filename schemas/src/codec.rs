@@ -1,5 +1,6 @@
-//! The wire codec: serde + bincode 2.0.1, fixed-width little-endian integers, and the envelope
-//! every payload travels in.
+//! The wire codec: the bytes of bincode 2.0.1 with fixed-width little-endian integers, written
+//! and read by floe's own codec ([`crate::wire`]; serde's path through bincode is the
+//! reference it is tested against), and the envelope every payload travels in.
 //!
 //! ```text
 //! Envelope (bincode, fixint LE)
@@ -66,8 +67,8 @@ pub fn encode<T: Wire>(value: &T) -> Result<Vec<u8>, CodecError> {
     Ok(crate::wire::to_vec(value, ENCODE_BLOCK_B))
 }
 
-/// [`encode`] through serde: the reference the native codec is held to, and the codec of a
-/// serde type that has no bincode `Encode`.
+/// [`encode`] through serde and bincode: the reference the bus's codec is held to, and the
+/// codec of a serde type that does not implement [`Wire`].
 pub fn encode_serde<T: Serialize>(value: &T) -> Result<Vec<u8>, CodecError> {
     let mut out = VecOut(Vec::with_capacity(ENCODE_BLOCK_B));
     bincode::serde::encode_into_writer(value, &mut out, config())

@@ -2,7 +2,8 @@
 //!
 //! Every sample type that crosses a process boundary lives here, with its key expression
 //! (`floe/<session>/<participant>/<topic>`), its rate, its units and frames, and its codec
-//! (serde + bincode 2.0.1, fixed-width little-endian integers). Every payload travels in an
+//! (the bytes of bincode 2.0.1 with fixed-width little-endian integers, by floe's own
+//! [`wire`] codec, held to serde's bincode path by the tests). Every payload travels in an
 //! [`Envelope`] (schema version, session, sender, topic, tick, sim time in integer nanoseconds,
 //! flags, payload).
 //!
