@@ -8,13 +8,15 @@
 //! payload (a sensor frame is of that order), a plant truth of a thesis tick, and a 600 KiB
 //! tick journal.
 
+use std::hint::black_box;
 use std::time::Instant;
 
+use floe_schemas::wire::Wire;
 use floe_schemas::{
     decode, decode_serde, encode, encode_serde, golden, Envelope, PlantTruth, TickJournal,
     SCHEMA_VERSION,
 };
-use serde::{Deserialize, Serialize};
+use serde::{de::DeserializeOwned, Deserialize, Serialize};
 
 /// The envelope's layout with its payload as a plain `Vec<u8>` (a sequence of `u8`s).
 #[derive(Serialize, Deserialize)]
@@ -27,6 +29,27 @@ struct SeqEnvelope {
     sim_time_ns: u64,
     flags: u32,
     payload: Vec<u8>,
+}
+
+/// Mean seconds per decode of `bytes` as `T` over `n` calls: floe's codec, serde's.
+fn decode_both<T: Wire + DeserializeOwned>(n: u32, bytes: &[u8]) -> (f64, f64) {
+    let native = time(n, || {
+        black_box(decode::<T>(bytes, "bench").unwrap());
+        1
+    });
+    let via_serde = time(n, || {
+        black_box(decode_serde::<T>(bytes, "bench").unwrap());
+        1
+    });
+    (native, via_serde)
+}
+
+/// Mean seconds per encode of `v` over `n` calls: floe's codec, serde's.
+fn encode_both<T: Wire + Serialize>(n: u32, v: &T) -> (f64, f64) {
+    (
+        time(n, || encode(v).unwrap().len()),
+        time(n, || encode_serde(v).unwrap().len()),
+    )
 }
 
 /// Mean seconds per call of `f` over `n` calls.
@@ -61,21 +84,12 @@ fn main() {
         "the same bytes on the wire"
     );
     let n = 100_000;
-    let dec_native = time(n, || Envelope::from_bytes(&bytes).unwrap().payload.len());
-    let dec_block = time(n, || {
-        decode_serde::<Envelope>(&bytes, "envelope")
-            .unwrap()
-            .payload
-            .len()
-    });
+    let (dec_native, dec_block) = decode_both::<Envelope>(n, &bytes);
     let dec_seq = time(n, || {
-        decode_serde::<SeqEnvelope>(&bytes, "envelope")
-            .unwrap()
-            .payload
-            .len()
+        black_box(decode_serde::<SeqEnvelope>(&bytes, "envelope").unwrap());
+        1
     });
-    let enc_native = time(n, || env.to_bytes().unwrap().len());
-    let enc_block = time(n, || encode_serde(&env).unwrap().len());
+    let (enc_native, enc_block) = encode_both(n, &env);
     let enc_seq = time(n, || encode_serde(&seq).unwrap().len());
 
     // A plant truth with the four sub-steps of a thesis tick (the largest per-tick sample).
@@ -88,20 +102,8 @@ fn main() {
         encode_serde(&truth).unwrap(),
         "the same bytes on the wire"
     );
-    let dec_truth_native = time(n, || {
-        decode::<PlantTruth>(&tbytes, "PlantTruth")
-            .unwrap()
-            .substeps
-            .len()
-    });
-    let dec_truth_serde = time(n, || {
-        decode_serde::<PlantTruth>(&tbytes, "PlantTruth")
-            .unwrap()
-            .substeps
-            .len()
-    });
-    let enc_truth_native = time(n, || encode(&truth).unwrap().len());
-    let enc_truth_serde = time(n, || encode_serde(&truth).unwrap().len());
+    let (dec_truth_native, dec_truth_serde) = decode_both::<PlantTruth>(n, &tbytes);
+    let (enc_truth_native, enc_truth_serde) = encode_both(n, &truth);
 
     let mut journal = golden::tick_journal();
     let tick = journal.ticks[0].clone();
@@ -110,18 +112,7 @@ fn main() {
         t.samples[0].payload = vec![3; 2048];
     }
     let jbytes = encode(&journal).unwrap();
-    let dec_journal = time(200, || {
-        decode::<TickJournal>(&jbytes, "TickJournal")
-            .unwrap()
-            .ticks
-            .len()
-    });
-    let dec_journal_serde = time(200, || {
-        decode_serde::<TickJournal>(&jbytes, "TickJournal")
-            .unwrap()
-            .ticks
-            .len()
-    });
+    let (dec_journal, dec_journal_serde) = decode_both::<TickJournal>(200, &jbytes);
 
     let us = |x: f64| format!("{:.2} µs", x * 1e6);
     println!("| 2 KiB envelope | floe's codec (`wire`, the bus's) | serde, block | serde, sequence | serde block ÷ floe's |");
