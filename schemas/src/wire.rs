@@ -63,18 +63,13 @@ impl<'a> Reader<'a> {
     /// The next `N` bytes as an array.
     #[inline]
     pub fn array<const N: usize>(&mut self) -> Result<[u8; N], CodecError> {
-        match self.bytes.get(self.pos..self.pos + N) {
-            Some(s) => {
-                self.pos += N;
-                Ok(s.try_into().expect("a slice of N bytes"))
-            }
-            None => Err(self.short(N)),
-        }
+        self.take(N)
+            .map(|s| s.try_into().expect("take gives N bytes"))
     }
 
     /// A `u64` length prefix, as a count of items.
     #[inline]
-    fn len(&mut self) -> Result<u64, CodecError> {
+    fn length_prefix(&mut self) -> Result<u64, CodecError> {
         Ok(u64::from_le_bytes(self.array()?))
     }
 }
@@ -186,7 +181,7 @@ impl Wire for String {
     #[inline]
     fn get(r: &mut Reader<'_>) -> Result<Self, CodecError> {
         let at = r.position();
-        let len = r.len()?;
+        let len = r.length_prefix()?;
         let bytes = u8::get_seq(r, len)?;
         String::from_utf8(bytes)
             .map_err(|e| CodecError::Garbage(format!("the string at byte {at}: {e}")))
@@ -224,7 +219,7 @@ impl<T: Wire> Wire for Vec<T> {
     }
     #[inline]
     fn get(r: &mut Reader<'_>) -> Result<Self, CodecError> {
-        let len = r.len()?;
+        let len = r.length_prefix()?;
         T::get_seq(r, len)
     }
 }
