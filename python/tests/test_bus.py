@@ -19,8 +19,10 @@ def linked_sessions():
     return a, b
 
 
-def deliver(a, b, callback, n: int = 5) -> None:
-    """Publishes `n` samples from session b to a subscriber of session a with `callback`."""
+def deliver(a, b, callback, arrived, n: int = 5) -> None:
+    """Publishes `n` samples from session b to a subscriber of session a with `callback`, and
+    waits (up to 10 s) until `arrived()` counts `n` of them: a fixed wait after the last put
+    was once too short on a loaded CI machine (5 of 6 seen)."""
     sub = a.declare_subscriber("t/x", callback)
     pub = b.declare_publisher("t/x")
     deadline = time.monotonic() + 10
@@ -29,7 +31,9 @@ def deliver(a, b, callback, n: int = 5) -> None:
     for _ in range(n):
         pub.put(b"x")
         time.sleep(0.02)
-    time.sleep(0.2)
+    deadline = time.monotonic() + 10
+    while arrived() < n and time.monotonic() < deadline:
+        time.sleep(0.02)
     pub.undeclare()
     sub.undeclare()
 
@@ -52,7 +56,7 @@ def test_a_zenoh_thread_keeps_its_python_thread_state():
                 local.n = getattr(local, "n", 0) + 1
                 seen.append((threading.get_ident(), local.n))
 
-            deliver(a, b, bus._direct(probe), n=6)
+            deliver(a, b, bus._direct(probe), lambda: len(seen), n=6)
             assert len(seen) == 6, seen
             assert threading.main_thread().ident not in {t for t, _ in seen}, "callbacks on Zenoh's threads"
             per_thread: dict[int, list[int]] = {}
@@ -74,7 +78,7 @@ def test_the_event_queue_callbacks_keep_their_thread_state():
     a, b = linked_sessions()
     try:
         events = EventQueue()
-        deliver(a, b, events.sample_callback(), n=3)
+        deliver(a, b, events.sample_callback(), events.q.qsize, n=3)
         got = [events.get_nowait() for _ in range(3)]
         assert all(e is not None and e[1] == "t/x" and e[2] == b"x" for e in got), got
         assert bus._KEPT_THREADS, "no Zenoh thread kept its thread state"
