@@ -31,8 +31,21 @@
 //! `sqp_tolerance_m` (or max|Δq| < 1e-9 rad/s). The first iterate is the previous solution shifted by one
 //! step (last move repeated), clipped to the rate limit; zeros after a failure or at the start.
 //! (Clarabel is an interior-point solver and takes no primal warm start; the warm start is the
-//! linearisation point.) A fresh Clarabel solver is set up for each QP, so a solution is a
-//! function of the QP data alone (no equilibration carried from an earlier problem).
+//! linearisation point.)
+//!
+//! The solver: every QP of a horizon has the same sparsity, so one Clarabel solver is set up
+//! (ordering, symbolic factorisation, Ruiz equilibration) on a reference QP that is a function
+//! of the config and the horizon alone ([`AltitudeMpc::reference_qp`]), and each QP's f, A and
+//! b are written into it (`update_q`/`update_A`/`update_b`; presolve off, which these need).
+//! Clarabel starts each solve from its own initial point, so a solution is still a function
+//! of the QP data and the config alone: nothing carries over from an earlier solve (a test
+//! holds a used MPC, its clone and a new one to the same bits). Iterative refinement of the
+//! KKT solves is off: Clarabel's stopping tests use the residuals of the problem itself, not
+//! of the KKT solves, so the accuracy is still its tolerances'. Over the uhi-mpc run the IPM
+//! took 8.67 iterations per QP (8.72 with Clarabel's defaults and a solver per QP); refinement
+//! off alone moved the QPs' first moves by 4e-8 rad/s at the median (2.5e-5 at p90). A test
+//! holds the objective to that of Clarabel's defaults within 1e-6. Together these take 1.6×
+//! off the in-process uhi-mpc run (docs/performance.md).
 //!
 //! Option (beyond the thesis): a constant heave rate δ added to ḋ over the horizon
 //! ([`MpcProblem::heave_mps`], estimated by the controller from ν when
@@ -207,12 +220,42 @@ fn increment_partials(theta: f64, q: f64, u: f64, t: f64) -> (f64, f64) {
     (-u * t * (ct * s - st * c), -u * t * t * (st * ds + ct * dc))
 }
 
-/// The altitude MPC with its warm-start memory.
-#[derive(Debug, Clone)]
+/// A representative surge speed [m/s] for the reference QP whose equilibration every QP of
+/// a run reuses ([`AltitudeMpc::reference_qp`]); the REMUS 100's cruise is 1.3–1.5 m/s.
+const REFERENCE_SURGE_MPS: f64 = 1.5;
+
+/// The altitude MPC with its warm-start memory and its Clarabel solver.
 pub struct AltitudeMpc {
     cfg: MpcConfig,
     n: usize,
     prev_q: Option<Vec<f64>>,
+    /// Set up on the first solve from the reference QP (a function of `cfg` and `n` alone),
+    /// then updated with each QP's data: see the module doc.
+    solver: Option<Box<DefaultSolver<f64>>>,
+}
+
+impl Clone for AltitudeMpc {
+    /// The clone sets its own solver up on its first solve; as the solver is a function of the
+    /// config and the horizon alone, the clone solves exactly as the original.
+    fn clone(&self) -> Self {
+        Self {
+            cfg: self.cfg,
+            n: self.n,
+            prev_q: self.prev_q.clone(),
+            solver: None,
+        }
+    }
+}
+
+impl std::fmt::Debug for AltitudeMpc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AltitudeMpc")
+            .field("cfg", &self.cfg)
+            .field("n", &self.n)
+            .field("prev_q", &self.prev_q)
+            .field("solver_set_up", &self.solver.is_some())
+            .finish()
+    }
 }
 
 impl AltitudeMpc {
@@ -223,6 +266,7 @@ impl AltitudeMpc {
             cfg: *cfg,
             n: horizon_steps,
             prev_q: None,
+            solver: None,
         }
     }
 
@@ -329,8 +373,9 @@ impl AltitudeMpc {
         }
     }
 
-    /// Builds and solves the QP linearised along `qbar` in the sparse (non-condensed) form.
-    /// Returns the status, Clarabel's iteration count and the primal solution.
+    /// The QP linearised along `qbar` in the sparse (non-condensed) form: its linear cost f,
+    /// constraint matrix A and right-hand side b (P is [`Self::cost_matrix`]; the cones are
+    /// [`Self::cones`]).
     ///
     /// Variables z (5N): q_k (k = 0..N−1) | θ_{k+1} | d_{k+1} | s⁺_k | s⁻_k. Rows: 2N equalities
     /// (ZeroCone) — θ_{k+1} − θ_k − T q_k = 0 and the depth step linearised at (θ̄_k, q̄_k),
@@ -340,7 +385,7 @@ impl AltitudeMpc {
     /// Eliminating θ and d gives exactly the first-order expansion of the exact rollout around q̄.
     /// P is diagonal (2R, 2Q_θ, 2Q_a, 2ρ₂, 2ρ₂): the KKT system is banded and the cost of a solve
     /// grows linearly with N.
-    fn solve_qp(&self, p: &MpcProblem<'_>, qbar: &[f64]) -> (MpcStatus, u32, Vec<f64>) {
+    fn assemble(&self, p: &MpcProblem<'_>, qbar: &[f64]) -> (Vec<f64>, CscMatrix<f64>, Vec<f64>) {
         let n = self.n;
         let cfg = &self.cfg;
         let t = cfg.dt_s;
@@ -354,22 +399,7 @@ impl AltitudeMpc {
             g_q[k] = b;
         }
         let nv = 5 * n;
-        let (ith, id, ish, isl) = (n, 2 * n, 3 * n, 4 * n);
-        // P: diagonal (upper-triangular CSC).
-        let mut pb = CscBuilder::with_capacity(nv, nv);
-        for j in 0..nv {
-            let w = if j < ith {
-                cfg.r_q
-            } else if j < id {
-                cfg.q_theta
-            } else if j < ish {
-                cfg.q_a
-            } else {
-                cfg.slack_quadratic_weight
-            };
-            pb.entry(j, 2.0 * w);
-            pb.end_column();
-        }
+        let (id, ish, isl) = (2 * n, 3 * n, 4 * n);
         let mut f = vec![0.0; nv];
         for k in 0..n {
             f[id + k] = -2.0 * cfg.q_a * p.depth_ref_m[k];
@@ -449,25 +479,100 @@ impl AltitudeMpc {
             b[r_dhi + k] = p.depth_upper_m[k];
             b[r_dlo + k] = -p.depth_lower_m[k];
         }
-        let pm = pb.build(nv);
-        let am = a.build(m);
-        let cones = [
-            SupportedConeT::ZeroConeT(2 * n),
-            SupportedConeT::NonnegativeConeT(8 * n),
-        ];
-        let settings = match DefaultSettingsBuilder::default()
+        (f, a.build(m), b)
+    }
+
+    /// P of the QP: diagonal (2R, 2Q_θ, 2Q_a, 2ρ₂, 2ρ₂), upper-triangular CSC.
+    fn cost_matrix(&self) -> CscMatrix<f64> {
+        let n = self.n;
+        let cfg = &self.cfg;
+        let nv = 5 * n;
+        let (ith, id, ish) = (n, 2 * n, 3 * n);
+        let mut pb = CscBuilder::with_capacity(nv, nv);
+        for j in 0..nv {
+            let w = if j < ith {
+                cfg.r_q
+            } else if j < id {
+                cfg.q_theta
+            } else if j < ish {
+                cfg.q_a
+            } else {
+                cfg.slack_quadratic_weight
+            };
+            pb.entry(j, 2.0 * w);
+            pb.end_column();
+        }
+        pb.build(nv)
+    }
+
+    /// The QP's cones: 2N equalities, then 8N inequalities.
+    fn cones(&self) -> [SupportedConeT<f64>; 2] {
+        [
+            SupportedConeT::ZeroConeT(2 * self.n),
+            SupportedConeT::NonnegativeConeT(8 * self.n),
+        ]
+    }
+
+    /// The reference QP, a function of the config and the horizon alone: linearised at q̄ = 0
+    /// from θ_0 = 0 and mid-range depth, at [`REFERENCE_SURGE_MPS`], with the depth reference
+    /// and bounds at the config's depth range. The solver is set up (and equilibrated) on it.
+    fn reference_qp(&self) -> (Vec<f64>, CscMatrix<f64>, Vec<f64>) {
+        let n = self.n;
+        let mid = 0.5 * (self.cfg.depth_min_m + self.cfg.depth_max_m);
+        let (d_ref, lo, hi) = (
+            vec![mid; n],
+            vec![self.cfg.depth_min_m; n],
+            vec![self.cfg.depth_max_m; n],
+        );
+        let draft = vec![0.0; n + 1];
+        let p = MpcProblem {
+            theta0_rad: 0.0,
+            depth0_m: mid,
+            surge_mps: REFERENCE_SURGE_MPS,
+            heave_mps: 0.0,
+            depth_ref_m: &d_ref,
+            depth_lower_m: &lo,
+            depth_upper_m: &hi,
+            draft_m: &draft,
+        };
+        self.assemble(&p, &vec![0.0; n])
+    }
+
+    /// A Clarabel solver set up on the reference QP.
+    fn set_up_solver(&self) -> Option<Box<DefaultSolver<f64>>> {
+        let settings = DefaultSettingsBuilder::default()
             .verbose(false)
-            .max_iter(cfg.solver_max_iterations)
+            .max_iter(self.cfg.solver_max_iterations)
             .time_limit(f64::INFINITY)
+            // Data updates need the problem as given (no presolve).
+            .presolve_enable(false)
+            // No refinement of the KKT solves: see the module doc.
+            .iterative_refinement_enable(false)
             .build()
+            .ok()?;
+        let (f, a, b) = self.reference_qp();
+        DefaultSolver::new(&self.cost_matrix(), &f, &a, &b, &self.cones(), settings)
+            .ok()
+            .map(Box::new)
+    }
+
+    /// Builds and solves the QP linearised along `qbar` ([`Self::assemble`]) on the solver set
+    /// up once from the reference QP. Returns the status, Clarabel's iteration count and the
+    /// primal solution.
+    fn solve_qp(&mut self, p: &MpcProblem<'_>, qbar: &[f64]) -> (MpcStatus, u32, Vec<f64>) {
+        let (f, a, b) = self.assemble(p, qbar);
+        if self.solver.is_none() {
+            self.solver = self.set_up_solver();
+        }
+        let Some(solver) = self.solver.as_mut() else {
+            return (MpcStatus::NumericalFailure, 0, Vec::new());
+        };
+        if solver.update_q(&f).is_err()
+            || solver.update_A(&a).is_err()
+            || solver.update_b(&b).is_err()
         {
-            Ok(s) => s,
-            Err(_) => return (MpcStatus::NumericalFailure, 0, Vec::new()),
-        };
-        let mut solver = match DefaultSolver::new(&pm, &f, &am, &b, &cones, settings) {
-            Ok(s) => s,
-            Err(_) => return (MpcStatus::NumericalFailure, 0, Vec::new()),
-        };
+            return (MpcStatus::NumericalFailure, 0, Vec::new());
+        }
         solver.solve();
         let sol = &solver.solution;
         let status = match sol.status {
@@ -906,5 +1011,129 @@ mod tests {
         for (x, y) in a.q_rad_s.iter().zip(&c.q_rad_s) {
             assert!((x - y).abs() < 1e-6, "{x} vs {y}");
         }
+    }
+
+    /// A sequence of closed-loop-like problems (as [`bench_mpc`]): the depth reference moves,
+    /// the state follows the prediction, and every fifth problem starts deeper.
+    fn problem_sequence(cfg: &MpcConfig, count: usize) -> Vec<(f64, f64, Vec<f64>)> {
+        let n = cfg.horizon_steps;
+        let mut mpc = AltitudeMpc::new(cfg, n);
+        let (lo, hi, draft) = (
+            vec![cfg.depth_min_m; n],
+            vec![cfg.depth_max_m; n],
+            vec![4.0; n + 1],
+        );
+        let (mut theta, mut depth) = (0.0, 10.0);
+        let mut out = Vec::new();
+        for i in 0..count {
+            let d_ref = vec![10.0 + 2.0 * (i as f64 * 0.1).sin(); n];
+            let d0 = if i % 5 == 4 { depth + 1.5 } else { depth };
+            out.push((theta, d0, d_ref.clone()));
+            let sol = mpc.solve(&MpcProblem {
+                theta0_rad: theta,
+                depth0_m: d0,
+                surge_mps: 1.3,
+                heave_mps: 0.0,
+                depth_ref_m: &d_ref,
+                depth_lower_m: &lo,
+                depth_upper_m: &hi,
+                draft_m: &draft,
+            });
+            assert!(sol.status.is_ok(), "problem {i}: {sol:?}");
+            theta = sol.predicted[1].theta_rad;
+            depth = sol.predicted[1].depth_m;
+        }
+        out
+    }
+
+    /// The solver set up once and updated per QP carries nothing from one solve to the next: a
+    /// used MPC (after forgetting its warm start) and its clone solve bit for bit as a new one.
+    #[test]
+    fn the_reused_solver_carries_nothing_between_solves() {
+        let cfg = MpcConfig::thesis();
+        let n = cfg.horizon_steps;
+        let (lo, hi, draft) = (
+            vec![cfg.depth_min_m; n],
+            vec![cfg.depth_max_m; n],
+            vec![4.0; n + 1],
+        );
+        let mut used = AltitudeMpc::new(&cfg, n);
+        for (k, (theta, d0, d_ref)) in problem_sequence(&cfg, 40).into_iter().enumerate() {
+            let prob = MpcProblem {
+                theta0_rad: theta,
+                depth0_m: d0,
+                surge_mps: 1.1 + 0.01 * k as f64,
+                heave_mps: 0.0,
+                depth_ref_m: &d_ref,
+                depth_lower_m: &lo,
+                depth_upper_m: &hi,
+                draft_m: &draft,
+            };
+            used.reset_warm_start();
+            let mut twin = used.clone();
+            let a = used.solve(&prob);
+            let b = AltitudeMpc::new(&cfg, n).solve(&prob);
+            let c = twin.solve(&prob);
+            assert!(a.status.is_ok(), "{a:?}");
+            assert_eq!(a, b, "problem {k}: used vs new");
+            assert_eq!(a, c, "problem {k}: used vs its clone");
+        }
+    }
+
+    /// The settings of [`AltitudeMpc::set_up_solver`] (no iterative refinement, the reference
+    /// QP's equilibration) reach the optimum of a fresh solver with Clarabel's defaults: the
+    /// same objective to 1e-6 (relative) and first moves within 1e-3 rad/s (the cost is flat
+    /// along some directions, so the tolerances pin the objective more tightly than q).
+    #[test]
+    fn the_fast_settings_reach_the_default_settings_optimum() {
+        let cfg = MpcConfig::thesis();
+        let n = cfg.horizon_steps;
+        let (lo, hi, draft) = (
+            vec![cfg.depth_min_m; n],
+            vec![cfg.depth_max_m; n],
+            vec![4.0; n + 1],
+        );
+        let mut mpc = AltitudeMpc::new(&cfg, n);
+        let mut worst_obj: f64 = 0.0;
+        let mut worst_q: f64 = 0.0;
+        for (theta, d0, d_ref) in problem_sequence(&cfg, 100) {
+            let prob = MpcProblem {
+                theta0_rad: theta,
+                depth0_m: d0,
+                surge_mps: 1.3,
+                heave_mps: 0.0,
+                depth_ref_m: &d_ref,
+                depth_lower_m: &lo,
+                depth_upper_m: &hi,
+                draft_m: &draft,
+            };
+            let qbar = vec![0.0; n];
+            let (status, _, x) = mpc.solve_qp(&prob, &qbar);
+            assert!(status.is_ok());
+            let obj = mpc.solver.as_ref().unwrap().solution.obj_val;
+            let (f, a, b) = mpc.assemble(&prob, &qbar);
+            let settings = DefaultSettingsBuilder::default()
+                .verbose(false)
+                .build()
+                .unwrap();
+            let mut reference =
+                DefaultSolver::new(&mpc.cost_matrix(), &f, &a, &b, &mpc.cones(), settings).unwrap();
+            reference.solve();
+            assert_eq!(reference.solution.status, SolverStatus::Solved);
+            let obj_ref = reference.solution.obj_val;
+            worst_obj = worst_obj.max((obj - obj_ref).abs() / obj_ref.abs().max(1.0));
+            worst_q = worst_q.max(
+                x[..n]
+                    .iter()
+                    .zip(&reference.solution.x[..n])
+                    .map(|(u, v)| (u - v).abs())
+                    .fold(0.0, f64::max),
+            );
+        }
+        assert!(
+            worst_obj < 1e-6,
+            "objective differs by {worst_obj:e} (relative)"
+        );
+        assert!(worst_q < 1e-3, "first moves differ by {worst_q:e} rad/s");
     }
 }
