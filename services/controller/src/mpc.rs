@@ -16,10 +16,15 @@
 //! included, so the last move is not wasted — eq. 2.8 sums k = 0..N−1):
 //!
 //! ```text
-//! min  Σ_{k=1..N} Q_a (d_k − d_ref,k)² + Q_θ θ_k²  +  Σ_{k=0..N−1} R q_k²  +  Σ_k ρ₁(s⁺_k + s⁻_k) + ρ₂(s⁺_k² + s⁻_k²)
+//! min  Σ_{k=1..N} Q_a (d_k − d_ref,k)² + Q_θ θ_k²  +  Σ_{k=0..N−1} R q_k²  +  Σ_k ρ₁ s_k + ρ₂ s_k²
 //! s.t. |q_k| ≤ q_lim,  |θ_k| ≤ θ_lim                                  (hard)
-//!      d_lo,k − s⁻_k ≤ d_k ≤ d_hi,k + s⁺_k,  s ≥ 0                    (soft, heavily penalised)
+//!      d_lo,k − s_k ≤ d_k ≤ d_hi,k + s_k,  s ≥ 0                      (soft, heavily penalised)
 //! ```
+//!
+//! One slack per stage serves both depth bounds: where d_lo ≤ d_hi at most one of them is
+//! violated, so this is the textbook form with s⁺ and s⁻ (s = s⁺ + s⁻; a test holds the two to
+//! one optimum) with N fewer variables and rows. Where soft bounds contradict (d_lo > d_hi),
+//! the larger violation is penalised, not the sum.
 //!
 //! With a constant draft t, d_k − d_ref,k = a_k − a_d: the thesis' altitude penalty. d_lo is the
 //! depth limit of Table 4.3 (0 m), raised to draft + a_min where the altitude floor is enabled;
@@ -42,7 +47,7 @@
 //! holds a used MPC, its clone and a new one to the same bits). Iterative refinement of the
 //! KKT solves is off: Clarabel's stopping tests use the residuals of the problem itself, not
 //! of the KKT solves, so the accuracy is still its tolerances'. Over the uhi-mpc run the IPM
-//! took 8.67 iterations per QP (8.72 with Clarabel's defaults and a solver per QP); refinement
+//! took 8.66 iterations per QP (8.72 with Clarabel's defaults, a solver per QP); refinement
 //! off alone moved the QPs' first moves by 4e-8 rad/s at the median (2.5e-5 at p90). A test
 //! holds the objective to that of Clarabel's defaults within 1e-6. Together these take 1.6×
 //! off the in-process uhi-mpc run (docs/performance.md).
@@ -377,14 +382,14 @@ impl AltitudeMpc {
     /// constraint matrix A and right-hand side b (P is [`Self::cost_matrix`]; the cones are
     /// [`Self::cones`]).
     ///
-    /// Variables z (5N): q_k (k = 0..N−1) | θ_{k+1} | d_{k+1} | s⁺_k | s⁻_k. Rows: 2N equalities
+    /// Variables z (4N): q_k (k = 0..N−1) | θ_{k+1} | d_{k+1} | s_k. Rows: 2N equalities
     /// (ZeroCone) — θ_{k+1} − θ_k − T q_k = 0 and the depth step linearised at (θ̄_k, q̄_k),
     /// d_{k+1} − d_k − g_θ,k θ_k − g_q,k q_k = ḡ_k − g_θ,k θ̄_k − g_q,k q̄_k (known θ_0, d_0 moved
-    /// to the right-hand side) — then 8N inequalities A z ≤ b (NonnegativeCone): q ≤ q_lim,
-    /// −q ≤ q_lim, θ ≤ θ_lim, −θ ≤ θ_lim, d − s⁺ ≤ d_hi, −d − s⁻ ≤ −d_lo, −s⁺ ≤ 0, −s⁻ ≤ 0.
+    /// to the right-hand side) — then 7N inequalities A z ≤ b (NonnegativeCone): q ≤ q_lim,
+    /// −q ≤ q_lim, θ ≤ θ_lim, −θ ≤ θ_lim, d − s ≤ d_hi, −d − s ≤ −d_lo, −s ≤ 0.
     /// Eliminating θ and d gives exactly the first-order expansion of the exact rollout around q̄.
-    /// P is diagonal (2R, 2Q_θ, 2Q_a, 2ρ₂, 2ρ₂): the KKT system is banded and the cost of a solve
-    /// grows linearly with N.
+    /// P is diagonal (2R, 2Q_θ, 2Q_a, 2ρ₂): the KKT system is banded and the cost of a solve
+    /// grows linearly with N. One slack serves both soft bounds of a stage (see the module doc).
     fn assemble(&self, p: &MpcProblem<'_>, qbar: &[f64]) -> (Vec<f64>, CscMatrix<f64>, Vec<f64>) {
         let n = self.n;
         let cfg = &self.cfg;
@@ -398,19 +403,18 @@ impl AltitudeMpc {
             g_th[k] = a;
             g_q[k] = b;
         }
-        let nv = 5 * n;
-        let (id, ish, isl) = (2 * n, 3 * n, 4 * n);
+        let nv = 4 * n;
+        let (id, is) = (2 * n, 3 * n);
         let mut f = vec![0.0; nv];
         for k in 0..n {
             f[id + k] = -2.0 * cfg.q_a * p.depth_ref_m[k];
-            f[ish + k] = cfg.slack_linear_weight;
-            f[isl + k] = cfg.slack_linear_weight;
+            f[is + k] = cfg.slack_linear_weight;
         }
         // Row layout.
         let eq_th = 0;
         let eq_d = n;
         let base = 2 * n;
-        let (r_qhi, r_qlo, r_thhi, r_thlo, r_dhi, r_dlo, r_sh, r_sl) = (
+        let (r_qhi, r_qlo, r_thhi, r_thlo, r_dhi, r_dlo, r_s) = (
             base,
             base + n,
             base + 2 * n,
@@ -418,10 +422,9 @@ impl AltitudeMpc {
             base + 4 * n,
             base + 5 * n,
             base + 6 * n,
-            base + 7 * n,
         );
-        let m = 10 * n;
-        let mut a = CscBuilder::with_capacity(nv, 16 * n);
+        let m = 9 * n;
+        let mut a = CscBuilder::with_capacity(nv, 15 * n);
         // Columns q_k.
         for (k, gq) in g_q.iter().enumerate() {
             a.entry(eq_th + k, -t);
@@ -452,15 +455,11 @@ impl AltitudeMpc {
             a.entry(r_dlo + k, -1.0);
             a.end_column();
         }
-        // Columns s⁺_k, s⁻_k.
+        // Columns s_k: in both soft bounds of the stage and its own sign.
         for k in 0..n {
             a.entry(r_dhi + k, -1.0);
-            a.entry(r_sh + k, -1.0);
-            a.end_column();
-        }
-        for k in 0..n {
             a.entry(r_dlo + k, -1.0);
-            a.entry(r_sl + k, -1.0);
+            a.entry(r_s + k, -1.0);
             a.end_column();
         }
         let mut b = vec![0.0; m];
@@ -482,11 +481,11 @@ impl AltitudeMpc {
         (f, a.build(m), b)
     }
 
-    /// P of the QP: diagonal (2R, 2Q_θ, 2Q_a, 2ρ₂, 2ρ₂), upper-triangular CSC.
+    /// P of the QP: diagonal (2R, 2Q_θ, 2Q_a, 2ρ₂), upper-triangular CSC.
     fn cost_matrix(&self) -> CscMatrix<f64> {
         let n = self.n;
         let cfg = &self.cfg;
-        let nv = 5 * n;
+        let nv = 4 * n;
         let (ith, id, ish) = (n, 2 * n, 3 * n);
         let mut pb = CscBuilder::with_capacity(nv, nv);
         for j in 0..nv {
@@ -505,11 +504,11 @@ impl AltitudeMpc {
         pb.build(nv)
     }
 
-    /// The QP's cones: 2N equalities, then 8N inequalities.
+    /// The QP's cones: 2N equalities, then 7N inequalities.
     fn cones(&self) -> [SupportedConeT<f64>; 2] {
         [
             SupportedConeT::ZeroConeT(2 * self.n),
-            SupportedConeT::NonnegativeConeT(8 * self.n),
+            SupportedConeT::NonnegativeConeT(7 * self.n),
         ]
     }
 
@@ -1135,5 +1134,109 @@ mod tests {
             "objective differs by {worst_obj:e} (relative)"
         );
         assert!(worst_q < 1e-3, "first moves differ by {worst_q:e} rad/s");
+    }
+
+    /// One slack per stage reaches the optimum of the textbook form with a slack per bound
+    /// (s⁺ for the upper, s⁻ for the lower depth bound): at most one bound of a stage is
+    /// violated when d_lo ≤ d_hi, so s = s⁺ + s⁻ and the penalties agree. The two-slack QP is
+    /// built here from the one-slack QP's rows and solved with Clarabel's defaults.
+    #[test]
+    fn one_slack_per_stage_matches_two() {
+        let cfg = MpcConfig::thesis();
+        let n = cfg.horizon_steps;
+        let mpc = AltitudeMpc::new(&cfg, n);
+        let draft = vec![0.0; n + 1];
+        // Starting past the lower bound (d_lo = 4 m) with the reference beyond it, past the
+        // upper bound (d_hi = 14 m) likewise, and well within both.
+        for (d0, d_ref, lo, hi) in [
+            (3.5, 2.0, 4.0, 14.0),
+            (14.6, 14.5, 4.0, 14.0),
+            (9.0, 10.0, 4.0, 14.0),
+        ] {
+            let (r, lo, hi) = (vec![d_ref; n], vec![lo; n], vec![hi; n]);
+            let prob = MpcProblem {
+                theta0_rad: 0.0,
+                depth0_m: d0,
+                surge_mps: 1.3,
+                heave_mps: 0.0,
+                depth_ref_m: &r,
+                depth_lower_m: &lo,
+                depth_upper_m: &hi,
+                draft_m: &draft,
+            };
+            let (f, a, b) = mpc.assemble(&prob, &vec![0.0; n]);
+            let settings = || {
+                DefaultSettingsBuilder::default()
+                    .verbose(false)
+                    .build()
+                    .unwrap()
+            };
+            let mut one =
+                DefaultSolver::new(&mpc.cost_matrix(), &f, &a, &b, &mpc.cones(), settings())
+                    .unwrap();
+            one.solve();
+            // The two-slack form: the q, θ and d columns keep their rows (none is a slack row);
+            // s⁺_k sits in the upper bound's row and its own sign row, s⁻_k in the lower's.
+            let (r_dhi, r_dlo, m2) = (6 * n, 7 * n, 10 * n);
+            let mut colptr = a.colptr[..=3 * n].to_vec();
+            let mut rowval = a.rowval[..a.colptr[3 * n]].to_vec();
+            let mut nzval = a.nzval[..a.colptr[3 * n]].to_vec();
+            for (bound_row, sign_row) in [(r_dhi, 8 * n), (r_dlo, 9 * n)] {
+                for k in 0..n {
+                    rowval.extend([bound_row + k, sign_row + k]);
+                    nzval.extend([-1.0, -1.0]);
+                    colptr.push(rowval.len());
+                }
+            }
+            let a2 = CscMatrix::new(m2, 5 * n, colptr, rowval, nzval);
+            let mut b2 = b[..8 * n].to_vec();
+            b2.resize(m2, 0.0);
+            let mut f2 = f[..3 * n].to_vec();
+            f2.resize(5 * n, cfg.slack_linear_weight);
+            let p1 = mpc.cost_matrix();
+            let mut pdiag = p1.nzval[..3 * n].to_vec();
+            pdiag.resize(5 * n, 2.0 * cfg.slack_quadratic_weight);
+            let p2 = CscMatrix::new(
+                5 * n,
+                5 * n,
+                (0..=5 * n).collect(),
+                (0..5 * n).collect(),
+                pdiag,
+            );
+            let cones2 = [
+                SupportedConeT::ZeroConeT(2 * n),
+                SupportedConeT::NonnegativeConeT(8 * n),
+            ];
+            let mut two = DefaultSolver::new(&p2, &f2, &a2, &b2, &cones2, settings()).unwrap();
+            two.solve();
+            assert_eq!(one.solution.status, SolverStatus::Solved);
+            assert_eq!(two.solution.status, SolverStatus::Solved);
+            let (o1, o2) = (one.solution.obj_val, two.solution.obj_val);
+            assert!(
+                (o1 - o2).abs() <= 1e-6 * o2.abs().max(1.0),
+                "{d0} → {d_ref}: objective {o1} vs {o2}"
+            );
+            // The cost is flat along some moves (the last one moves only θ_N, unweighted), so
+            // the solvers' tolerances pin the objective more tightly than z.
+            for k in 0..3 * n {
+                let (x1, x2) = (one.solution.x[k], two.solution.x[k]);
+                assert!(
+                    (x1 - x2).abs() < 1e-3,
+                    "{d0} → {d_ref}: z[{k}] {x1} vs {x2}"
+                );
+            }
+            let slack: f64 = one.solution.x[3 * n..].iter().sum();
+            let slack2: f64 = two.solution.x[3 * n..].iter().sum();
+            assert!(
+                (slack - slack2).abs() < 1e-4,
+                "{d0} → {d_ref}: slacks {slack} vs {slack2}"
+            );
+            if !(lo[0]..=hi[0]).contains(&d_ref) {
+                assert!(
+                    slack > 1e-3,
+                    "{d0} → {d_ref}: a soft bound should be violated"
+                );
+            }
+        }
     }
 }
