@@ -49,8 +49,9 @@
 //! of the KKT solves, so the accuracy is still its tolerances'. Over the uhi-mpc run the IPM
 //! took 8.66 iterations per QP (8.72 with Clarabel's defaults, a solver per QP); refinement
 //! off alone moved the QPs' first moves by 4e-8 rad/s at the median (2.5e-5 at p90). A test
-//! holds the objective to that of Clarabel's defaults within 1e-6. Together these take 1.6×
-//! off the in-process uhi-mpc run (docs/performance.md).
+//! holds the objective to that of Clarabel's defaults within 1e-6. With the single slack
+//! above, these make the in-process uhi-mpc run 1.72× faster without the recorder and 1.53×
+//! with it (interleaved pairs, docs/performance.md).
 //!
 //! Option (beyond the thesis): a constant heave rate δ added to ḋ over the horizon
 //! ([`MpcProblem::heave_mps`], estimated by the controller from ν when
@@ -595,8 +596,8 @@ impl AltitudeMpc {
 /// 4.3 problem (N = 10) along a closed-loop-like sequence — the depth reference varies slowly
 /// (±2 m sine, period ~60 solves) and the next state is the predicted state one step ahead, so the
 /// warm start is as in a run. Returns the Clarabel iterations summed (so the work is not optimised
-/// away). For reference, solves timed inside a closed loop with the plant (2-core VM shared with
-/// other builds) took a median of ~0.2 ms and a p99 of ~0.5 ms at N = 10.
+/// away). For reference, solves timed inside a closed loop with the plant (`floe bench`, 2-core
+/// VM) take a median of ~0.08–0.10 ms and a p99 of ~0.22–0.29 ms of CPU at N = 10.
 pub fn bench_mpc(solves: usize) -> u64 {
     let cfg = MpcConfig::thesis();
     let n = cfg.horizon_steps;
