@@ -1013,35 +1013,55 @@ mod tests {
         }
     }
 
-    /// A sequence of closed-loop-like problems (as [`bench_mpc`]): the depth reference moves,
-    /// the state follows the prediction, and every fifth problem starts deeper.
-    fn problem_sequence(cfg: &MpcConfig, count: usize) -> Vec<(f64, f64, Vec<f64>)> {
+    /// The data of one problem, owned ([`OwnedProblem::view`] lends it as an [`MpcProblem`]).
+    struct OwnedProblem {
+        theta0_rad: f64,
+        depth0_m: f64,
+        surge_mps: f64,
+        depth_ref_m: Vec<f64>,
+        depth_lower_m: Vec<f64>,
+        depth_upper_m: Vec<f64>,
+        draft_m: Vec<f64>,
+    }
+
+    impl OwnedProblem {
+        fn view(&self) -> MpcProblem<'_> {
+            MpcProblem {
+                theta0_rad: self.theta0_rad,
+                depth0_m: self.depth0_m,
+                surge_mps: self.surge_mps,
+                heave_mps: 0.0,
+                depth_ref_m: &self.depth_ref_m,
+                depth_lower_m: &self.depth_lower_m,
+                depth_upper_m: &self.depth_upper_m,
+                draft_m: &self.draft_m,
+            }
+        }
+    }
+
+    /// A sequence of closed-loop-like problems (as [`bench_mpc`]) at 1.3 m/s within the
+    /// config's depth range: the depth reference moves, the state follows the prediction, and
+    /// every fifth problem starts deeper.
+    fn problem_sequence(cfg: &MpcConfig, count: usize) -> Vec<OwnedProblem> {
         let n = cfg.horizon_steps;
         let mut mpc = AltitudeMpc::new(cfg, n);
-        let (lo, hi, draft) = (
-            vec![cfg.depth_min_m; n],
-            vec![cfg.depth_max_m; n],
-            vec![4.0; n + 1],
-        );
         let (mut theta, mut depth) = (0.0, 10.0);
         let mut out = Vec::new();
         for i in 0..count {
-            let d_ref = vec![10.0 + 2.0 * (i as f64 * 0.1).sin(); n];
-            let d0 = if i % 5 == 4 { depth + 1.5 } else { depth };
-            out.push((theta, d0, d_ref.clone()));
-            let sol = mpc.solve(&MpcProblem {
+            let prob = OwnedProblem {
                 theta0_rad: theta,
-                depth0_m: d0,
+                depth0_m: if i % 5 == 4 { depth + 1.5 } else { depth },
                 surge_mps: 1.3,
-                heave_mps: 0.0,
-                depth_ref_m: &d_ref,
-                depth_lower_m: &lo,
-                depth_upper_m: &hi,
-                draft_m: &draft,
-            });
+                depth_ref_m: vec![10.0 + 2.0 * (i as f64 * 0.1).sin(); n],
+                depth_lower_m: vec![cfg.depth_min_m; n],
+                depth_upper_m: vec![cfg.depth_max_m; n],
+                draft_m: vec![4.0; n + 1],
+            };
+            let sol = mpc.solve(&prob.view());
             assert!(sol.status.is_ok(), "problem {i}: {sol:?}");
             theta = sol.predicted[1].theta_rad;
             depth = sol.predicted[1].depth_m;
+            out.push(prob);
         }
         out
     }
@@ -1052,23 +1072,10 @@ mod tests {
     fn the_reused_solver_carries_nothing_between_solves() {
         let cfg = MpcConfig::thesis();
         let n = cfg.horizon_steps;
-        let (lo, hi, draft) = (
-            vec![cfg.depth_min_m; n],
-            vec![cfg.depth_max_m; n],
-            vec![4.0; n + 1],
-        );
         let mut used = AltitudeMpc::new(&cfg, n);
-        for (k, (theta, d0, d_ref)) in problem_sequence(&cfg, 40).into_iter().enumerate() {
-            let prob = MpcProblem {
-                theta0_rad: theta,
-                depth0_m: d0,
-                surge_mps: 1.1 + 0.01 * k as f64,
-                heave_mps: 0.0,
-                depth_ref_m: &d_ref,
-                depth_lower_m: &lo,
-                depth_upper_m: &hi,
-                draft_m: &draft,
-            };
+        for (k, mut owned) in problem_sequence(&cfg, 40).into_iter().enumerate() {
+            owned.surge_mps = 1.1 + 0.01 * k as f64;
+            let prob = owned.view();
             used.reset_warm_start();
             let mut twin = used.clone();
             let a = used.solve(&prob);
@@ -1088,25 +1095,11 @@ mod tests {
     fn the_fast_settings_reach_the_default_settings_optimum() {
         let cfg = MpcConfig::thesis();
         let n = cfg.horizon_steps;
-        let (lo, hi, draft) = (
-            vec![cfg.depth_min_m; n],
-            vec![cfg.depth_max_m; n],
-            vec![4.0; n + 1],
-        );
         let mut mpc = AltitudeMpc::new(&cfg, n);
         let mut worst_obj: f64 = 0.0;
         let mut worst_q: f64 = 0.0;
-        for (theta, d0, d_ref) in problem_sequence(&cfg, 100) {
-            let prob = MpcProblem {
-                theta0_rad: theta,
-                depth0_m: d0,
-                surge_mps: 1.3,
-                heave_mps: 0.0,
-                depth_ref_m: &d_ref,
-                depth_lower_m: &lo,
-                depth_upper_m: &hi,
-                draft_m: &draft,
-            };
+        for owned in problem_sequence(&cfg, 100) {
+            let prob = owned.view();
             let qbar = vec![0.0; n];
             let (status, _, x) = mpc.solve_qp(&prob, &qbar);
             assert!(status.is_ok());
@@ -1146,7 +1139,6 @@ mod tests {
         let cfg = MpcConfig::thesis();
         let n = cfg.horizon_steps;
         let mpc = AltitudeMpc::new(&cfg, n);
-        let draft = vec![0.0; n + 1];
         // Starting past the lower bound (d_lo = 4 m) with the reference beyond it, past the
         // upper bound (d_hi = 14 m) likewise, and well within both.
         for (d0, d_ref, lo, hi) in [
@@ -1154,17 +1146,16 @@ mod tests {
             (14.6, 14.5, 4.0, 14.0),
             (9.0, 10.0, 4.0, 14.0),
         ] {
-            let (r, lo, hi) = (vec![d_ref; n], vec![lo; n], vec![hi; n]);
-            let prob = MpcProblem {
+            let owned = OwnedProblem {
                 theta0_rad: 0.0,
                 depth0_m: d0,
                 surge_mps: 1.3,
-                heave_mps: 0.0,
-                depth_ref_m: &r,
-                depth_lower_m: &lo,
-                depth_upper_m: &hi,
-                draft_m: &draft,
+                depth_ref_m: vec![d_ref; n],
+                depth_lower_m: vec![lo; n],
+                depth_upper_m: vec![hi; n],
+                draft_m: vec![0.0; n + 1],
             };
+            let prob = owned.view();
             let (f, a, b) = mpc.assemble(&prob, &vec![0.0; n]);
             let settings = || {
                 DefaultSettingsBuilder::default()
@@ -1232,7 +1223,7 @@ mod tests {
                 (slack - slack2).abs() < 1e-4,
                 "{d0} → {d_ref}: slacks {slack} vs {slack2}"
             );
-            if !(lo[0]..=hi[0]).contains(&d_ref) {
+            if !(lo..=hi).contains(&d_ref) {
                 assert!(
                     slack > 1e-3,
                     "{d0} → {d_ref}: a soft bound should be violated"
