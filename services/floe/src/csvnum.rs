@@ -2,28 +2,30 @@
 //!
 //! A thesis run writes ≈ 50 floats per tick; formatting them through `core::fmt` (Grisu with
 //! its padding and `Formatter` machinery) was 10 % of an in-process mission's CPU time (perf,
-//! `floe run --in-process --no-recorder`). `ryu` finds the same shortest round-trip digits
-//! (but on ties) and, for the magnitudes a run writes, the same layout (but for an integer's
-//! `.0`); the rest goes through `core::fmt`, so the file's bytes do not change. A test compares
-//! the two on two million random floats and on the edge cases.
+//! `floe run --in-process --no-recorder`). `zmij` (Schubfach; it replaced `ryu` here, whose
+//! layout it keeps: this function then took 81 % of the instructions, callgrind of 200 s
+//! in-process, 5,001 rows) finds the same shortest
+//! round-trip digits (but possibly on ties) and, for the magnitudes a run writes, the same
+//! layout (but for an integer's `.0`); the rest goes through `core::fmt`, so the file's bytes
+//! do not change. A test compares the two on two million random floats and on the edge cases.
 
 /// Appends `x` as `format!("{x}")` would; `x` must be finite (the CSV leaves a non-finite
 /// value's cell empty before calling this).
 pub fn push_f64(out: &mut String, x: f64) {
     debug_assert!(x.is_finite());
-    let mut buf = ryu::Buffer::new();
+    let mut buf = zmij::Buffer::new();
     let s = buf.format_finite(x);
-    // For 1e-5 ≤ |x| < 1e16 (and zero) ryu writes plain decimal, as `Display` does, except that
-    // an integer gets a `.0` (`Display` writes `1`, ryu `1.0`; a fraction's shortest digits
-    // never end in 0). Outside that range ryu writes an exponent and `Display` does not: those
-    // few go through `core::fmt`.
+    // For 1e-5 ≤ |x| < 1e16 (and zero) zmij writes plain decimal, as `Display` does (its
+    // `FIXED_DEC_EXP` is −5..=15, ryu's range), except that an integer gets a `.0` (`Display`
+    // writes `1`, zmij `1.0`; a fraction's shortest digits never end in 0). Outside that range
+    // zmij writes an exponent and `Display` does not: those few go through `core::fmt`.
     //
-    // Both find the shortest digits that read back as `x` and, of those, the closest; they
-    // differ only on a tie, `x` exactly half-way between two such candidates: ryu rounds half
-    // to even, `core::fmt` half up (`1000 + 2⁻¹⁴`: ryu `…0610351562`, `Display` `…0610351563`).
-    // Ties are told apart exactly, see [`may_tie`], and go through `core::fmt` too.
+    // Both find the shortest digits that read back as `x` and, of those, the closest; they can
+    // differ only on a tie, `x` exactly half-way between two such candidates, which `core::fmt`
+    // rounds half up (`1000 + 2⁻¹⁴`: `Display` `…0610351563`; ryu, before zmij, wrote
+    // `…0610351562`). Ties are told apart exactly, see [`may_tie`], and go through `core::fmt`.
     //
-    // One pass over ryu's few bytes finds both what decides the path (an exponent) and the
+    // One pass over zmij's few bytes finds both what decides the path (an exponent) and the
     // decimals the tie test needs (`contains`, `split_once` and `strip_suffix` were three
     // scans, a quarter of the run writer's instructions).
     let b = s.as_bytes();
@@ -53,16 +55,16 @@ fn push_display(out: &mut String, x: f64) {
     let _ = write!(out, "{x}");
 }
 
-/// True when `x` may lie exactly half-way between two candidates of the digits ryu wrote
+/// True when `x` may lie exactly half-way between two candidates of the digits zmij wrote
 /// (plain decimal, `decimals` after its point). Then, with the candidates' `k` decimals, `x = c + 5·10^-(k+1)` has
 /// exactly `k + 1` decimals; and a dyadic `x = M·2^E` (`M` odd, `E < 0`) has exactly `−E`. So
-/// a tie needs `k + 1 = −E`, and ryu wrote `k` decimals (a candidate ending in 0 would have
+/// a tie needs `k + 1 = −E`, and zmij wrote `k` decimals (a candidate ending in 0 would have
 /// been shorter, and then the unique answer of both). Integers (`E ≥ 0`) are exact: no tie.
 fn may_tie(x: f64, decimals: usize) -> bool {
     let bits = x.to_bits();
     let biased = ((bits >> 52) & 0x7ff) as i32;
     if biased == 0 {
-        // Zero or subnormal (the latter ryu writes with an exponent anyway).
+        // Zero or subnormal (the latter zmij writes with an exponent anyway).
         return x != 0.0;
     }
     let m = (bits & ((1 << 52) - 1)) | (1 << 52);
@@ -109,7 +111,7 @@ mod tests {
             1000.0,
             25_000.0,
             0.000_123,
-            // Ties: ryu and `Display` round them differently.
+            // Ties: ryu rounded them otherwise than `Display`; zmij may too.
             1000.0 + 1.0 / 16384.0,
             f64::from_bits(0xc316_fed6_ebaf_054d),
             f64::from_bits(0xc2d3_d1bb_0c92_a148),
