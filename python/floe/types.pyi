@@ -188,7 +188,9 @@ class MpcDiagnostics:
     status: MpcStatus
     """Solve outcome."""
     iterations: int
-    """Interior-point iterations, summed over the sequential-QP passes."""
+    """Interior-point iterations, summed over the sequential-QP passes (0 for a pass whose
+    unconstrained optimum satisfies every bound: no interior-point solve).
+    """
     sqp_passes: int
     """Sequential-QP passes."""
     first_move_q_radps: float

@@ -35,7 +35,8 @@ schema_struct! {
     pub struct MpcDiagnostics {
         /// Solve outcome.
         pub status: MpcStatus,
-        /// Interior-point iterations, summed over the sequential-QP passes.
+        /// Interior-point iterations, summed over the sequential-QP passes (0 for a pass whose
+        /// unconstrained optimum satisfies every bound: no interior-point solve).
         pub iterations: u32,
         /// Sequential-QP passes.
         pub sqp_passes: u32,

@@ -53,6 +53,18 @@
 //! above, these make the in-process uhi-mpc run 1.72× faster without the recorder and 1.53×
 //! with it (interleaved pairs, docs/performance.md).
 //!
+//! The unconstrained shortcut: before Clarabel, each QP is tried without its inequalities. With
+//! θ and the linearised depths eliminated and s = 0, its cost is a strictly convex quadratic in q
+//! alone (R > 0), whose minimiser q* one Cholesky factorisation of an N × N matrix gives
+//! ([`AltitudeMpc::unconstrained_optimum`]). When q*, its pitches and its depths satisfy every
+//! bound, (q*, s = 0) is the QP's optimum: it is feasible, and no feasible point costs less,
+//! since dropping the bounds and fixing s = 0 (the slack's penalty ρ₁ s + ρ₂ s² is ≥ 0, and 0
+//! only at s = 0) can only lower the minimum; the QP is strictly convex, so the optimum is
+//! unique. Clarabel's answer is the same optimum within its tolerances (a test holds the two to
+//! 1e-7 rad/s). Otherwise Clarabel solves the QP, as above. In the uhi-mpc run the shortcut
+//! answers about 69 % of the QPs, and the MPC's solves take 2.7× fewer instructions (callgrind,
+//! 200 s; docs/performance.md).
+//!
 //! Option (beyond the thesis): a constant heave rate δ added to ḋ over the horizon
 //! ([`MpcProblem::heave_mps`], estimated by the controller from ν when
 //! `heave_filter_s > 0`), which removes the steady altitude error a positively buoyant vehicle
@@ -66,6 +78,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
+use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use crate::config::MpcConfig;
@@ -134,7 +147,7 @@ pub struct MpcSolution {
     pub status: MpcStatus,
     /// SQP iterations (QPs solved).
     pub sqp_iterations: u32,
-    /// Clarabel iterations summed over the QPs.
+    /// Clarabel iterations summed over the QPs (0 for a QP the unconstrained shortcut answers).
     pub solver_iterations: u32,
     /// The optimal pitch-rate sequence [rad/s].
     pub q_rad_s: Vec<f64>,
@@ -218,6 +231,16 @@ impl CscBuilder {
     }
 }
 
+/// The depth map linearised along an iterate q̄ ([`AltitudeMpc::linearise`]).
+struct Linearised {
+    /// θ̄_k and d̄_k, k = 0..N: the rollout under q̄.
+    thbar: Vec<f64>,
+    dbar: Vec<f64>,
+    /// ∂g_k/∂θ_k and ∂g_k/∂q_k at (θ̄_k, q̄_k), k = 0..N−1.
+    g_th: Vec<f64>,
+    g_q: Vec<f64>,
+}
+
 /// Local partial derivatives of the step increment g_k = d_{k+1} − d_k at (θ_k, q_k):
 /// returns (∂g/∂θ, ∂g/∂q).
 fn increment_partials(theta: f64, q: f64, u: f64, t: f64) -> (f64, f64) {
@@ -238,6 +261,9 @@ pub struct AltitudeMpc {
     /// Set up on the first solve from the reference QP (a function of `cfg` and `n` alone),
     /// then updated with each QP's data: see the module doc.
     solver: Option<Box<DefaultSolver<f64>>>,
+    /// Try [`Self::unconstrained_optimum`] before Clarabel (always, but in tests that hold
+    /// Clarabel's path on its own).
+    unconstrained_first: bool,
 }
 
 impl Clone for AltitudeMpc {
@@ -249,6 +275,7 @@ impl Clone for AltitudeMpc {
             n: self.n,
             prev_q: self.prev_q.clone(),
             solver: None,
+            unconstrained_first: self.unconstrained_first,
         }
     }
 }
@@ -260,6 +287,7 @@ impl std::fmt::Debug for AltitudeMpc {
             .field("n", &self.n)
             .field("prev_q", &self.prev_q)
             .field("solver_set_up", &self.solver.is_some())
+            .field("unconstrained_first", &self.unconstrained_first)
             .finish()
     }
 }
@@ -273,6 +301,7 @@ impl AltitudeMpc {
             n: horizon_steps,
             prev_q: None,
             solver: None,
+            unconstrained_first: true,
         }
     }
 
@@ -379,6 +408,86 @@ impl AltitudeMpc {
         }
     }
 
+    /// The depth map linearised along `qbar`: the rollout under it and the partials of each
+    /// step's depth increment ([`increment_partials`]).
+    fn linearise(&self, p: &MpcProblem<'_>, qbar: &[f64]) -> Linearised {
+        let (t, u) = (self.cfg.dt_s, p.surge_mps);
+        let (thbar, dbar) = rollout(p.theta0_rad, p.depth0_m, u, p.heave_mps, t, qbar);
+        let (g_th, g_q) = (0..self.n)
+            .map(|k| increment_partials(thbar[k], qbar[k], u, t))
+            .unzip();
+        Linearised {
+            thbar,
+            dbar,
+            g_th,
+            g_q,
+        }
+    }
+
+    /// The QP's optimum when no bound binds at it, without Clarabel: the minimiser of the cost
+    /// over q alone, with θ and the linearised depths eliminated and s = 0, if it satisfies
+    /// every bound (the module doc says why it is then the QP's optimum); `None` otherwise, or
+    /// when the reduced Hessian does not factorise. Returned in the QP's variable layout
+    /// (q | θ_{1..N} | d_{1..N} | s).
+    ///
+    /// With the linearisation's partials, d_{k+1} = c_k + Σ_j J_kj q_j, where
+    /// J_kj = g_q,j + T Σ_{i=j+1..k} g_θ,i for j ≤ k (0 above) and c = d̄ − J q̄; and
+    /// θ_{k+1} = θ_0 + T Σ_{j≤k} q_j. The cost is then ½ qᵀ H q + gᵀ q + const with
+    /// H/2 = Q_a JᵀJ + Q_θ T² LᵀL + R I and g/2 = Q_a Jᵀ (c − d_ref) + Q_θ T θ_0 Lᵀ1
+    /// (L the lower triangle of ones: (LᵀL)_ab = N − max(a, b), (Lᵀ1)_a = N − a). H is positive
+    /// definite (R > 0, a validated config), so q* = −H⁻¹ g by Cholesky.
+    fn unconstrained_optimum(
+        &self,
+        p: &MpcProblem<'_>,
+        qbar: &[f64],
+        lin: &Linearised,
+    ) -> Option<Vec<f64>> {
+        let n = self.n;
+        let cfg = &self.cfg;
+        let t = cfg.dt_s;
+        let mut jm = DMatrix::<f64>::zeros(n, n);
+        for j in 0..n {
+            let mut acc = lin.g_q[j];
+            jm[(j, j)] = acc;
+            for k in j + 1..n {
+                acc += t * lin.g_th[k];
+                jm[(k, j)] = acc;
+            }
+        }
+        let c =
+            DVector::from_fn(n, |k, _| lin.dbar[k + 1]) - &jm * DVector::from_column_slice(qbar);
+        let mut h = jm.tr_mul(&jm) * cfg.q_a;
+        let mut g = jm.tr_mul(&(&c - DVector::from_column_slice(p.depth_ref_m))) * cfg.q_a;
+        for a in 0..n {
+            if cfg.q_theta != 0.0 {
+                for b in 0..n {
+                    h[(a, b)] += cfg.q_theta * t * t * (n - a.max(b)) as f64;
+                }
+                g[a] += cfg.q_theta * t * p.theta0_rad * (n - a) as f64;
+            }
+            h[(a, a)] += cfg.r_q;
+        }
+        let q = h.cholesky()?.solve(&-g);
+        let d = c + &jm * &q;
+        let mut x = vec![0.0; 4 * n];
+        let mut theta = p.theta0_rad;
+        for k in 0..n {
+            theta += t * q[k];
+            // Written so that a NaN fails every test.
+            let inside = q[k].abs() <= cfg.q_limit_rad_s
+                && theta.abs() <= cfg.theta_limit_rad
+                && d[k] <= p.depth_upper_m[k]
+                && d[k] >= p.depth_lower_m[k];
+            if !inside {
+                return None;
+            }
+            x[k] = q[k];
+            x[n + k] = theta;
+            x[2 * n + k] = d[k];
+        }
+        Some(x)
+    }
+
     /// The QP linearised along `qbar` in the sparse (non-condensed) form: its linear cost f,
     /// constraint matrix A and right-hand side b (P is [`Self::cost_matrix`]; the cones are
     /// [`Self::cones`]).
@@ -391,19 +500,21 @@ impl AltitudeMpc {
     /// Eliminating θ and d gives exactly the first-order expansion of the exact rollout around q̄.
     /// P is diagonal (2R, 2Q_θ, 2Q_a, 2ρ₂): the KKT system is banded and the cost of a solve
     /// grows linearly with N. One slack serves both soft bounds of a stage (see the module doc).
-    fn assemble(&self, p: &MpcProblem<'_>, qbar: &[f64]) -> (Vec<f64>, CscMatrix<f64>, Vec<f64>) {
+    fn assemble(
+        &self,
+        p: &MpcProblem<'_>,
+        qbar: &[f64],
+        lin: &Linearised,
+    ) -> (Vec<f64>, CscMatrix<f64>, Vec<f64>) {
         let n = self.n;
         let cfg = &self.cfg;
         let t = cfg.dt_s;
-        let u = p.surge_mps;
-        let (thbar, dbar) = rollout(p.theta0_rad, p.depth0_m, u, p.heave_mps, t, qbar);
-        let mut g_th = vec![0.0; n];
-        let mut g_q = vec![0.0; n];
-        for k in 0..n {
-            let (a, b) = increment_partials(thbar[k], qbar[k], u, t);
-            g_th[k] = a;
-            g_q[k] = b;
-        }
+        let Linearised {
+            thbar,
+            dbar,
+            g_th,
+            g_q,
+        } = lin;
         let nv = 4 * n;
         let (id, is) = (2 * n, 3 * n);
         let mut f = vec![0.0; nv];
@@ -535,7 +646,8 @@ impl AltitudeMpc {
             depth_upper_m: &hi,
             draft_m: &draft,
         };
-        self.assemble(&p, &vec![0.0; n])
+        let qbar = vec![0.0; n];
+        self.assemble(&p, &qbar, &self.linearise(&p, &qbar))
     }
 
     /// A Clarabel solver set up on the reference QP.
@@ -560,7 +672,13 @@ impl AltitudeMpc {
     /// up once from the reference QP. Returns the status, Clarabel's iteration count and the
     /// primal solution.
     fn solve_qp(&mut self, p: &MpcProblem<'_>, qbar: &[f64]) -> (MpcStatus, u32, Vec<f64>) {
-        let (f, a, b) = self.assemble(p, qbar);
+        let lin = self.linearise(p, qbar);
+        if self.unconstrained_first {
+            if let Some(x) = self.unconstrained_optimum(p, qbar, &lin) {
+                return (MpcStatus::Solved, 0, x);
+            }
+        }
+        let (f, a, b) = self.assemble(p, qbar, &lin);
         if self.solver.is_none() {
             self.solver = self.set_up_solver();
         }
@@ -1066,20 +1184,35 @@ mod tests {
         out
     }
 
+    /// An MPC that takes every QP to Clarabel (no [`AltitudeMpc::unconstrained_optimum`]).
+    fn clarabel_only(cfg: &MpcConfig, n: usize) -> AltitudeMpc {
+        let mut mpc = AltitudeMpc::new(cfg, n);
+        mpc.unconstrained_first = false;
+        mpc
+    }
+
+    /// `½ xᵀ P x + fᵀ x` of the QP's variables (P diagonal), Clarabel's `obj_val`.
+    fn qp_objective(mpc: &AltitudeMpc, f: &[f64], x: &[f64]) -> f64 {
+        let p = mpc.cost_matrix();
+        (0..x.len())
+            .map(|j| 0.5 * p.nzval[j] * x[j] * x[j] + f[j] * x[j])
+            .sum()
+    }
+
     /// The solver set up once and updated per QP carries nothing from one solve to the next: a
     /// used MPC (after forgetting its warm start) and its clone solve bit for bit as a new one.
     #[test]
     fn the_reused_solver_carries_nothing_between_solves() {
         let cfg = MpcConfig::thesis();
         let n = cfg.horizon_steps;
-        let mut used = AltitudeMpc::new(&cfg, n);
+        let mut used = clarabel_only(&cfg, n);
         for (k, mut owned) in problem_sequence(&cfg, 40).into_iter().enumerate() {
             owned.surge_mps = 1.1 + 0.01 * k as f64;
             let prob = owned.view();
             used.reset_warm_start();
             let mut twin = used.clone();
             let a = used.solve(&prob);
-            let b = AltitudeMpc::new(&cfg, n).solve(&prob);
+            let b = clarabel_only(&cfg, n).solve(&prob);
             let c = twin.solve(&prob);
             assert!(a.status.is_ok(), "{a:?}");
             assert_eq!(a, b, "problem {k}: used vs new");
@@ -1095,7 +1228,7 @@ mod tests {
     fn the_fast_settings_reach_the_default_settings_optimum() {
         let cfg = MpcConfig::thesis();
         let n = cfg.horizon_steps;
-        let mut mpc = AltitudeMpc::new(&cfg, n);
+        let mut mpc = clarabel_only(&cfg, n);
         let mut worst_obj: f64 = 0.0;
         let mut worst_q: f64 = 0.0;
         for owned in problem_sequence(&cfg, 100) {
@@ -1104,7 +1237,7 @@ mod tests {
             let (status, _, x) = mpc.solve_qp(&prob, &qbar);
             assert!(status.is_ok());
             let obj = mpc.solver.as_ref().unwrap().solution.obj_val;
-            let (f, a, b) = mpc.assemble(&prob, &qbar);
+            let (f, a, b) = mpc.assemble(&prob, &qbar, &mpc.linearise(&prob, &qbar));
             let settings = DefaultSettingsBuilder::default()
                 .verbose(false)
                 .build()
@@ -1128,6 +1261,146 @@ mod tests {
             "objective differs by {worst_obj:e} (relative)"
         );
         assert!(worst_q < 1e-3, "first moves differ by {worst_q:e} rad/s");
+    }
+
+    /// Where no bound binds, the shortcut's q* is the QP's optimum: on 400 problems (small and
+    /// large depth errors, pitch, speed and reference varying; the thesis weights, then Q_θ > 0
+    /// with a heave rate) every QP it answers is also solved by a fresh Clarabel solver at
+    /// tolerances of 1e-12: the shortcut's objective is never above Clarabel's and within 1e-8
+    /// of it (relative), q and θ agree within 1e-7, the linearised depths within 1e-8 m, and
+    /// Clarabel's slacks are 0. Both paths occur (99 answered, 301 declined), so the test cannot
+    /// pass by the shortcut declining everything.
+    #[test]
+    fn the_unconstrained_optimum_is_the_qps_optimum() {
+        let mut answered = 0;
+        let mut declined = 0;
+        for (q_theta, heave) in [(0.0, 0.0), (0.5, 0.05)] {
+            let mut cfg = MpcConfig::thesis();
+            cfg.q_theta = q_theta;
+            let n = cfg.horizon_steps;
+            let mpc = AltitudeMpc::new(&cfg, n);
+            for i in 0..200 {
+                // Small depth errors (unconstrained optima), and every seventh problem a large
+                // one (the pitch limits bind): both paths.
+                let x = i as f64;
+                let offset = if i % 7 == 6 {
+                    3.0
+                } else {
+                    0.4 * (0.37 * x).sin()
+                };
+                let base = 10.0 + 2.0 * (0.1 * x).sin();
+                let owned = OwnedProblem {
+                    theta0_rad: 0.05 * (0.21 * x).sin(),
+                    depth0_m: base + offset,
+                    surge_mps: 1.0 + 0.6 * (0.5 + 0.5 * (0.13 * x).cos()),
+                    depth_ref_m: (0..n).map(|k| base + 0.05 * k as f64 * x.sin()).collect(),
+                    depth_lower_m: vec![cfg.depth_min_m; n],
+                    depth_upper_m: vec![cfg.depth_max_m; n],
+                    draft_m: vec![4.0; n + 1],
+                };
+                let prob = MpcProblem {
+                    heave_mps: heave,
+                    ..owned.view()
+                };
+                let qbar: Vec<f64> = (0..n).map(|k| 0.01 * ((i + k) as f64).sin()).collect();
+                let lin = mpc.linearise(&prob, &qbar);
+                let Some(x) = mpc.unconstrained_optimum(&prob, &qbar, &lin) else {
+                    declined += 1;
+                    continue;
+                };
+                answered += 1;
+                let (f, a, b) = mpc.assemble(&prob, &qbar, &lin);
+                // Tight tolerances: the reference's own error must be far below the test's.
+                let settings = DefaultSettingsBuilder::default()
+                    .verbose(false)
+                    .tol_gap_abs(1e-12)
+                    .tol_gap_rel(1e-12)
+                    .tol_feas(1e-12)
+                    .tol_ktratio(1e-10)
+                    .max_iter(200)
+                    .build()
+                    .unwrap();
+                let mut reference =
+                    DefaultSolver::new(&mpc.cost_matrix(), &f, &a, &b, &mpc.cones(), settings)
+                        .unwrap();
+                reference.solve();
+                assert_eq!(reference.solution.status, SolverStatus::Solved);
+                let xr = &reference.solution.x;
+                let (obj, obj_ref) = (qp_objective(&mpc, &f, &x), qp_objective(&mpc, &f, xr));
+                // The exact optimum is never above Clarabel's answer.
+                assert!(
+                    obj <= obj_ref + 1e-10 * obj_ref.abs(),
+                    "problem {i}: objective {obj} above Clarabel's {obj_ref}"
+                );
+                assert!(
+                    (obj - obj_ref).abs() < 1e-8 * obj_ref.abs().max(1.0),
+                    "problem {i}: objective {obj} vs {obj_ref}"
+                );
+                for k in 0..n {
+                    assert!(
+                        (x[k] - xr[k]).abs() < 1e-7,
+                        "problem {i}: q[{k}] {} vs {}",
+                        x[k],
+                        xr[k]
+                    );
+                    assert!((x[n + k] - xr[n + k]).abs() < 1e-7, "problem {i}: θ[{k}]");
+                    assert!(
+                        (x[2 * n + k] - xr[2 * n + k]).abs() < 1e-8,
+                        "problem {i}: d[{k}]"
+                    );
+                    assert!(xr[3 * n + k].abs() < 1e-7, "problem {i}: s[{k}]");
+                }
+            }
+        }
+        assert!(
+            answered >= 50 && declined >= 50,
+            "{answered} answered, {declined} declined"
+        );
+    }
+
+    /// The shortcut declines where a bound binds: a large depth error, the pitch-rate limit
+    /// alone, the pitch limit alone, each soft depth bound alone, and contradicting soft bounds. [`AltitudeMpc::solve`] still answers each through Clarabel. Each of the
+    /// shortcut's four bound tests, left out, fails one of these cases.
+    #[test]
+    fn a_binding_bound_goes_to_clarabel() {
+        let thesis = MpcConfig::thesis();
+        let n = thesis.horizon_steps;
+        for (r_q, theta0, d0, d_ref, lo, hi) in [
+            (thesis.r_q, 0.0, 10.0, 14.0, 0.0, 15.0),
+            // The rate limit alone: 0.2 m of depth error, the unconstrained optimum asks for
+            // 0.34 rad/s (limit 0.26) and pitches to 0.12 rad only.
+            (thesis.r_q, 0.0, 10.0, 10.2, 0.0, 15.0),
+            // A heavier rate penalty: the unconstrained optimum keeps |q| ≤ 0.11 rad/s but
+            // pitches to 0.30 rad, past the 0.26 rad limit (a test without it fails here).
+            (20.0, 0.95 * thesis.theta_limit_rad, 10.0, 9.3, 0.0, 15.0),
+            // The soft upper, then the soft lower depth bound alone: the unconstrained optimum
+            // overshoots to 11.07 m (9.93 m) with |q| ≤ 0.12 rad/s and |θ| ≤ 0.09 rad.
+            (20.0, 0.0, 10.9, 11.2, 0.0, 11.0),
+            (20.0, 0.0, 9.1, 8.8, 9.0, 15.0),
+            (thesis.r_q, 0.0, 10.0, 10.0, 11.0, 9.0),
+        ] {
+            let cfg = MpcConfig { r_q, ..thesis };
+            let mut mpc = AltitudeMpc::new(&cfg, n);
+            let owned = OwnedProblem {
+                theta0_rad: theta0,
+                depth0_m: d0,
+                surge_mps: 1.3,
+                depth_ref_m: vec![d_ref; n],
+                depth_lower_m: vec![lo; n],
+                depth_upper_m: vec![hi; n],
+                draft_m: vec![0.0; n + 1],
+            };
+            let prob = owned.view();
+            let qbar = vec![0.0; n];
+            let lin = mpc.linearise(&prob, &qbar);
+            assert!(
+                mpc.unconstrained_optimum(&prob, &qbar, &lin).is_none(),
+                "θ0 {theta0}, d_ref {d_ref}, bounds {lo}..{hi}"
+            );
+            let sol = mpc.solve(&prob);
+            assert!(sol.status.is_ok(), "{sol:?}");
+            assert!(sol.solver_iterations > 0, "Clarabel answered");
+        }
     }
 
     /// One slack per stage reaches the optimum of the textbook form with a slack per bound
@@ -1156,7 +1429,8 @@ mod tests {
                 draft_m: vec![0.0; n + 1],
             };
             let prob = owned.view();
-            let (f, a, b) = mpc.assemble(&prob, &vec![0.0; n]);
+            let qbar = vec![0.0; n];
+            let (f, a, b) = mpc.assemble(&prob, &qbar, &mpc.linearise(&prob, &qbar));
             let settings = || {
                 DefaultSettingsBuilder::default()
                     .verbose(false)
