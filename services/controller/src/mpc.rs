@@ -53,17 +53,21 @@
 //! above, these make the in-process uhi-mpc run 1.72× faster without the recorder and 1.53×
 //! with it (interleaved pairs, docs/performance.md).
 //!
-//! The unconstrained shortcut: before Clarabel, each QP is tried without its inequalities. With
-//! θ and the linearised depths eliminated and s = 0, its cost is a strictly convex quadratic in q
-//! alone (R > 0), whose minimiser q* one Cholesky factorisation of an N × N matrix gives
-//! ([`AltitudeMpc::unconstrained_optimum`]). When q*, its pitches and its depths satisfy every
-//! bound, (q*, s = 0) is the QP's optimum: it is feasible, and no feasible point costs less,
-//! since dropping the bounds and fixing s = 0 (the slack's penalty ρ₁ s + ρ₂ s² is ≥ 0, and 0
-//! only at s = 0) can only lower the minimum; the QP is strictly convex, so the optimum is
-//! unique. Clarabel's answer is the same optimum within its tolerances (a test holds the two to
-//! 1e-7 rad/s). Otherwise Clarabel solves the QP, as above. In the uhi-mpc run the shortcut
-//! answers about 69 % of the QPs, and the MPC's solves take 2.7× fewer instructions (callgrind,
-//! 200 s; docs/performance.md).
+//! The direct path: before Clarabel, each QP is tried without its soft depth bounds
+//! ([`AltitudeMpc::direct_optimum`]). With θ and the linearised depths eliminated and s = 0, its
+//! cost is a strictly convex quadratic in q alone (R > 0), minimised under the bounds on q and θ
+//! by a small working-set method on one Cholesky factorisation of an N × N matrix; it stops only
+//! at a point that satisfies that problem's KKT conditions, which make it its minimiser. When
+//! that minimiser's depths also satisfy the soft bounds, (q*, s = 0) is the QP's optimum: it is
+//! feasible, and no feasible point costs less, since dropping the depth bounds and fixing s = 0
+//! (the slack's penalty ρ₁ s + ρ₂ s² is ≥ 0, and 0 only at s = 0) can only lower the minimum;
+//! the QP is strictly convex, so the optimum is unique. Clarabel's answer is the same optimum
+//! within its tolerances (a test holds the direct answer feasible and its objective to that of
+//! Clarabel at tolerances of 1e-12, never above it and within 1e-8). Otherwise (a depth bound
+//! binds, the working set does not settle, a factorisation fails) Clarabel solves the QP, as
+//! above. In 200 s of the uhi-mpc run (1,089 QPs) Clarabel then solves 208 QPs (333 when the
+//! direct path took only QPs whose unconstrained minimiser satisfies every bound), and the MPC's
+//! solves take 3.7× fewer instructions (callgrind; docs/performance.md).
 //!
 //! Option (beyond the thesis): a constant heave rate δ added to ḋ over the horizon
 //! ([`MpcProblem::heave_mps`], estimated by the controller from ν when
@@ -147,7 +151,7 @@ pub struct MpcSolution {
     pub status: MpcStatus,
     /// SQP iterations (QPs solved).
     pub sqp_iterations: u32,
-    /// Clarabel iterations summed over the QPs (0 for a QP the unconstrained shortcut answers).
+    /// Clarabel iterations summed over the QPs (0 for a QP the direct path answers).
     pub solver_iterations: u32,
     /// The optimal pitch-rate sequence [rad/s].
     pub q_rad_s: Vec<f64>,
@@ -249,6 +253,16 @@ fn increment_partials(theta: f64, q: f64, u: f64, t: f64) -> (f64, f64) {
     (-u * t * (ct * s - st * c), -u * t * t * (st * ds + ct * dc))
 }
 
+/// Steps [`AltitudeMpc::rate_and_pitch_optimum`] may take before the QP goes to Clarabel: a
+/// step adds one bound to the working set or drops one (a horizon's saturated stretch is a
+/// bound a stage).
+const DIRECT_MAX_STEPS: usize = 40;
+
+/// How close the active-set method must come to the minimiser of its working set (rad/s), and
+/// how far below 0 a multiplier may be, at an answer of the direct path (Clarabel's own
+/// tolerances are 1e-8).
+const DIRECT_TOLERANCE: f64 = 1e-12;
+
 /// A representative surge speed [m/s] for the reference QP whose equilibration every QP of
 /// a run reuses ([`AltitudeMpc::reference_qp`]); the REMUS 100's cruise is 1.3–1.5 m/s.
 const REFERENCE_SURGE_MPS: f64 = 1.5;
@@ -261,9 +275,9 @@ pub struct AltitudeMpc {
     /// Set up on the first solve from the reference QP (a function of `cfg` and `n` alone),
     /// then updated with each QP's data: see the module doc.
     solver: Option<Box<DefaultSolver<f64>>>,
-    /// Try [`Self::unconstrained_optimum`] before Clarabel (always, but in tests that hold
+    /// Try [`Self::direct_optimum`] before Clarabel (always, but in tests that hold
     /// Clarabel's path on its own).
-    unconstrained_first: bool,
+    direct_first: bool,
 }
 
 impl Clone for AltitudeMpc {
@@ -275,7 +289,7 @@ impl Clone for AltitudeMpc {
             n: self.n,
             prev_q: self.prev_q.clone(),
             solver: None,
-            unconstrained_first: self.unconstrained_first,
+            direct_first: self.direct_first,
         }
     }
 }
@@ -287,7 +301,7 @@ impl std::fmt::Debug for AltitudeMpc {
             .field("n", &self.n)
             .field("prev_q", &self.prev_q)
             .field("solver_set_up", &self.solver.is_some())
-            .field("unconstrained_first", &self.unconstrained_first)
+            .field("direct_first", &self.direct_first)
             .finish()
     }
 }
@@ -301,7 +315,7 @@ impl AltitudeMpc {
             n: horizon_steps,
             prev_q: None,
             solver: None,
-            unconstrained_first: true,
+            direct_first: true,
         }
     }
 
@@ -424,19 +438,19 @@ impl AltitudeMpc {
         }
     }
 
-    /// The QP's optimum when no bound binds at it, without Clarabel: the minimiser of the cost
-    /// over q alone, with θ and the linearised depths eliminated and s = 0, if it satisfies
-    /// every bound (the module doc says why it is then the QP's optimum); `None` otherwise, or
-    /// when the reduced Hessian does not factorise. Returned in the QP's variable layout
-    /// (q | θ_{1..N} | d_{1..N} | s).
+    /// The QP's optimum without Clarabel when no soft depth bound binds at it (the module doc
+    /// says why it is then the QP's optimum); `None` otherwise, when the bounds on q and θ are
+    /// not settled within [`DIRECT_MAX_STEPS`], or when a matrix does not factorise. Returned in
+    /// the QP's variable layout (q | θ_{1..N} | d_{1..N} | s = 0).
     ///
     /// With the linearisation's partials, d_{k+1} = c_k + Σ_j J_kj q_j, where
     /// J_kj = g_q,j + T Σ_{i=j+1..k} g_θ,i for j ≤ k (0 above) and c = d̄ − J q̄; and
     /// θ_{k+1} = θ_0 + T Σ_{j≤k} q_j. The cost is then ½ qᵀ H q + gᵀ q + const with
     /// H/2 = Q_a JᵀJ + Q_θ T² LᵀL + R I and g/2 = Q_a Jᵀ (c − d_ref) + Q_θ T θ_0 Lᵀ1
     /// (L the lower triangle of ones: (LᵀL)_ab = N − max(a, b), (Lᵀ1)_a = N − a). H is positive
-    /// definite (R > 0, a validated config), so q* = −H⁻¹ g by Cholesky.
-    fn unconstrained_optimum(
+    /// definite (R > 0, a validated config): one Cholesky factorisation serves
+    /// [`Self::rate_and_pitch_optimum`], which minimises it under the bounds on q and θ.
+    fn direct_optimum(
         &self,
         p: &MpcProblem<'_>,
         qbar: &[f64],
@@ -467,18 +481,15 @@ impl AltitudeMpc {
             }
             h[(a, a)] += cfg.r_q;
         }
-        let q = h.cholesky()?.solve(&-g);
+        let chol = h.cholesky()?;
+        let q = self.rate_and_pitch_optimum(&chol, &chol.solve(&-g), p.theta0_rad)?;
         let d = c + &jm * &q;
         let mut x = vec![0.0; 4 * n];
         let mut theta = p.theta0_rad;
         for k in 0..n {
             theta += t * q[k];
-            // Written so that a NaN fails every test.
-            let inside = q[k].abs() <= cfg.q_limit_rad_s
-                && theta.abs() <= cfg.theta_limit_rad
-                && d[k] <= p.depth_upper_m[k]
-                && d[k] >= p.depth_lower_m[k];
-            if !inside {
+            // Written so that a NaN fails.
+            if !(d[k] <= p.depth_upper_m[k] && d[k] >= p.depth_lower_m[k]) {
                 return None;
             }
             x[k] = q[k];
@@ -486,6 +497,114 @@ impl AltitudeMpc {
             x[2 * n + k] = d[k];
         }
         Some(x)
+    }
+
+    /// Bound `i` on q as a row `a_iᵀ q ≤ b_i`: i = k, N + k, 2N + k, 3N + k for q_k ≤ q_lim,
+    /// −q_k ≤ q_lim, θ_{k+1} ≤ θ_lim, −θ_{k+1} ≤ θ_lim (θ_{k+1} − θ_0 = T Σ_{j≤k} q_j).
+    fn bound_row(&self, i: usize, theta0: f64) -> (DVector<f64>, f64) {
+        let (n, cfg) = (self.n, &self.cfg);
+        let (kind, k) = (i / n, i % n);
+        let sign = if kind % 2 == 0 { 1.0 } else { -1.0 };
+        if kind < 2 {
+            (
+                DVector::from_fn(n, |j, _| if j == k { sign } else { 0.0 }),
+                cfg.q_limit_rad_s,
+            )
+        } else {
+            (
+                DVector::from_fn(n, |j, _| if j <= k { sign * cfg.dt_s } else { 0.0 }),
+                cfg.theta_limit_rad - sign * theta0,
+            )
+        }
+    }
+
+    /// The minimiser of ½ qᵀ H q + gᵀ q under the 4N bounds on q and θ ([`Self::bound_row`]),
+    /// given H's factorisation and the unconstrained minimiser `q_free` = −H⁻¹ g; `None` when
+    /// θ_0 itself is out of bounds, when it is not settled within [`DIRECT_MAX_STEPS`], or when
+    /// a factorisation fails.
+    ///
+    /// `q_free` is the answer when it satisfies every bound. Otherwise a primal active-set
+    /// method (Nocedal & Wright, *Numerical Optimization*, 2nd ed., Algorithm 16.3) starts at
+    /// q = 0, which the bounds allow when |θ_0| ≤ θ_lim, with an empty working set W. The
+    /// minimiser with the bounds of W held as equalities is q̂ = q_free − H⁻¹ C_Wᵀ λ with
+    /// (C_W H⁻¹ C_Wᵀ) λ = C_W q_free − b_W. A step moves q towards q̂ as far as the bounds
+    /// outside W allow and adds the first one it meets (independent of W's, as the step is
+    /// parallel to W's bounds, so C_W H⁻¹ C_Wᵀ stays positive definite); at q = q̂ the bound of
+    /// the most negative multiplier leaves W. It stops at q = q̂ with every λ ≥ 0: q is feasible
+    /// and satisfies the KKT conditions (stationarity, λ ≥ 0, λ only on bounds held with
+    /// equality), which for this convex problem make it the minimiser.
+    fn rate_and_pitch_optimum(
+        &self,
+        chol: &nalgebra::Cholesky<f64, nalgebra::Dyn>,
+        q_free: &DVector<f64>,
+        theta0: f64,
+    ) -> Option<DVector<f64>> {
+        let n = self.n;
+        let rows: Vec<(DVector<f64>, f64)> =
+            (0..4 * n).map(|i| self.bound_row(i, theta0)).collect();
+        let feasible = |q: &DVector<f64>| rows.iter().all(|(a, b)| a.dot(q) <= *b);
+        if feasible(q_free) {
+            return Some(q_free.clone());
+        }
+        // q = 0 holds θ at θ_0 (written so that a NaN fails).
+        let start_feasible = theta0.abs() <= self.cfg.theta_limit_rad;
+        if !start_feasible {
+            return None;
+        }
+        // The working set, each bound with H⁻¹ a_i.
+        let mut working: Vec<(usize, DVector<f64>)> = Vec::new();
+        let mut q = DVector::<f64>::zeros(n);
+        for _ in 0..DIRECT_MAX_STEPS {
+            let m = working.len();
+            let (target, lambda) = if m == 0 {
+                (q_free.clone(), DVector::zeros(0))
+            } else {
+                let s = DMatrix::from_fn(m, m, |a, b| rows[working[a].0].0.dot(&working[b].1));
+                let r = DVector::from_fn(m, |a, _| {
+                    rows[working[a].0].0.dot(q_free) - rows[working[a].0].1
+                });
+                let lambda = s.cholesky()?.solve(&r);
+                let mut target = q_free.clone();
+                for (w, (_, hinv_a)) in working.iter().enumerate() {
+                    target.axpy(-lambda[w], hinv_a, 1.0);
+                }
+                (target, lambda)
+            };
+            let step = &target - &q;
+            if step.amax() <= DIRECT_TOLERANCE {
+                let drop = (0..m)
+                    .filter(|&w| lambda[w] < -DIRECT_TOLERANCE)
+                    .min_by(|&a, &b| lambda[a].total_cmp(&lambda[b]));
+                match drop {
+                    Some(w) => {
+                        working.remove(w);
+                        continue;
+                    }
+                    None => return Some(target),
+                }
+            }
+            // The first bound outside W that the step meets.
+            let mut alpha = 1.0;
+            let mut blocking = None;
+            for (i, (a, b)) in rows.iter().enumerate() {
+                let rate = a.dot(&step);
+                if rate > 0.0 && working.iter().all(|(w, _)| *w != i) {
+                    let reach = ((b - a.dot(&q)) / rate).max(0.0);
+                    if reach < alpha {
+                        alpha = reach;
+                        blocking = Some(i);
+                    }
+                }
+            }
+            if !alpha.is_finite() {
+                return None;
+            }
+            q.axpy(alpha, &step, 1.0);
+            if let Some(i) = blocking {
+                working.push((i, chol.solve(&rows[i].0)));
+            }
+        }
+        None
     }
 
     /// The QP linearised along `qbar` in the sparse (non-condensed) form: its linear cost f,
@@ -673,8 +792,8 @@ impl AltitudeMpc {
     /// primal solution.
     fn solve_qp(&mut self, p: &MpcProblem<'_>, qbar: &[f64]) -> (MpcStatus, u32, Vec<f64>) {
         let lin = self.linearise(p, qbar);
-        if self.unconstrained_first {
-            if let Some(x) = self.unconstrained_optimum(p, qbar, &lin) {
+        if self.direct_first {
+            if let Some(x) = self.direct_optimum(p, qbar, &lin) {
                 return (MpcStatus::Solved, 0, x);
             }
         }
@@ -1064,7 +1183,8 @@ mod tests {
         let mut cfg = MpcConfig::thesis();
         cfg.solver_max_iterations = 1;
         let n = cfg.horizon_steps;
-        let mut mpc = AltitudeMpc::new(&cfg, n);
+        // Clarabel's budget: the direct path would answer this QP without it.
+        let mut mpc = clarabel_only(&cfg, n);
         let (r, lo, hi, dr) = problem_vectors(n, 12.0, cfg.depth_min_m, cfg.depth_max_m);
         let sol = mpc.solve(&MpcProblem {
             theta0_rad: 0.0,
@@ -1184,10 +1304,10 @@ mod tests {
         out
     }
 
-    /// An MPC that takes every QP to Clarabel (no [`AltitudeMpc::unconstrained_optimum`]).
+    /// An MPC that takes every QP to Clarabel (no [`AltitudeMpc::direct_optimum`]).
     fn clarabel_only(cfg: &MpcConfig, n: usize) -> AltitudeMpc {
         let mut mpc = AltitudeMpc::new(cfg, n);
-        mpc.unconstrained_first = false;
+        mpc.direct_first = false;
         mpc
     }
 
@@ -1263,25 +1383,91 @@ mod tests {
         assert!(worst_q < 1e-3, "first moves differ by {worst_q:e} rad/s");
     }
 
-    /// Where no bound binds, the shortcut's q* is the QP's optimum: on 400 problems (small and
-    /// large depth errors, pitch, speed and reference varying; the thesis weights, then Q_θ > 0
-    /// with a heave rate) every QP it answers is also solved by a fresh Clarabel solver at
-    /// tolerances of 1e-12: the shortcut's objective is never above Clarabel's and within 1e-8
-    /// of it (relative), q and θ agree within 1e-7, the linearised depths within 1e-8 m, and
-    /// Clarabel's slacks are 0. Both paths occur (99 answered, 301 declined), so the test cannot
-    /// pass by the shortcut declining everything.
+    /// A Clarabel solver at tolerances of 1e-12 on the QP `(f, a, b)` of `mpc`: a reference
+    /// whose own error is far below the tolerances of the tests that use it.
+    fn tight_reference(mpc: &AltitudeMpc, f: &[f64], a: &CscMatrix<f64>, b: &[f64]) -> Vec<f64> {
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .tol_gap_abs(1e-12)
+            .tol_gap_rel(1e-12)
+            .tol_feas(1e-12)
+            .tol_ktratio(1e-10)
+            .max_iter(200)
+            .build()
+            .unwrap();
+        let mut reference =
+            DefaultSolver::new(&mpc.cost_matrix(), f, a, b, &mpc.cones(), settings).unwrap();
+        reference.solve();
+        assert_eq!(reference.solution.status, SolverStatus::Solved);
+        reference.solution.x.clone()
+    }
+
+    /// The direct path's answer `x` against the tight reference `xr` on the same QP (f, a, b):
+    /// `x` is feasible (its 2N equalities within 1e-10, its 7N inequalities exceeded by at most
+    /// 1e-10), and its objective is never above the reference's and within 1e-8 of it
+    /// (relative), which together make it the optimum to that accuracy; q and θ agree within
+    /// 1e-4 (the reference's own accuracy in q, at an objective of ~6,000 and a gap tolerance
+    /// of 1e-12: the cost is nearly flat along the last moves), and the reference's slacks are 0.
+    fn assert_matches_reference(
+        mpc: &AltitudeMpc,
+        (f, a, b): (&[f64], &CscMatrix<f64>, &[f64]),
+        x: &[f64],
+        xr: &[f64],
+        what: &str,
+    ) {
+        let n = mpc.n;
+        let mut ax = vec![0.0; b.len()];
+        for (col, xj) in x.iter().enumerate() {
+            for e in a.colptr[col]..a.colptr[col + 1] {
+                ax[a.rowval[e]] += a.nzval[e] * xj;
+            }
+        }
+        for (i, (axi, bi)) in ax.iter().zip(b).enumerate() {
+            let r = axi - bi;
+            if i < 2 * n {
+                assert!(r.abs() < 1e-10, "{what}: equality row {i} off by {r:e}");
+            } else {
+                assert!(r < 1e-10, "{what}: inequality row {i} exceeded by {r:e}");
+            }
+        }
+        let (obj, obj_ref) = (qp_objective(mpc, f, x), qp_objective(mpc, f, xr));
+        assert!(
+            obj <= obj_ref + 1e-10 * obj_ref.abs(),
+            "{what}: objective {obj} above Clarabel's {obj_ref}"
+        );
+        assert!(
+            (obj - obj_ref).abs() < 1e-8 * obj_ref.abs().max(1.0),
+            "{what}: objective {obj} vs {obj_ref}"
+        );
+        for k in 0..n {
+            assert!(
+                (x[k] - xr[k]).abs() < 1e-4,
+                "{what}: q[{k}] {} vs {}",
+                x[k],
+                xr[k]
+            );
+            assert!((x[n + k] - xr[n + k]).abs() < 1e-4, "{what}: θ[{k}]");
+            assert!(xr[3 * n + k].abs() < 1e-7, "{what}: s[{k}]");
+        }
+    }
+
+    /// Where no soft depth bound binds, the direct path's answer is the QP's optimum: on 400
+    /// problems (small and large depth errors, pitch, speed and reference varying, every fifth
+    /// with a soft depth bound close by; the thesis weights, then Q_θ > 0 with a heave rate)
+    /// every QP it answers matches the tight Clarabel reference ([`assert_matches_reference`]).
+    /// All three outcomes occur: answers with no bound held, answers holding bounds on q or θ,
+    /// and QPs left to Clarabel; so the test cannot pass by the direct path declining everything.
     #[test]
-    fn the_unconstrained_optimum_is_the_qps_optimum() {
-        let mut answered = 0;
-        let mut declined = 0;
+    fn the_direct_optimum_is_the_qps_optimum() {
+        let (mut free, mut held, mut declined) = (0, 0, 0);
         for (q_theta, heave) in [(0.0, 0.0), (0.5, 0.05)] {
             let mut cfg = MpcConfig::thesis();
             cfg.q_theta = q_theta;
             let n = cfg.horizon_steps;
             let mpc = AltitudeMpc::new(&cfg, n);
             for i in 0..200 {
-                // Small depth errors (unconstrained optima), and every seventh problem a large
-                // one (the pitch limits bind): both paths.
+                // Small depth errors, every seventh problem a large one, and every fifth a soft
+                // upper depth bound 0.1 m below the start.
                 let x = i as f64;
                 let offset = if i % 7 == 6 {
                     3.0
@@ -1289,13 +1475,18 @@ mod tests {
                     0.4 * (0.37 * x).sin()
                 };
                 let base = 10.0 + 2.0 * (0.1 * x).sin();
+                let hi = if i % 5 == 4 {
+                    base + offset - 0.1
+                } else {
+                    cfg.depth_max_m
+                };
                 let owned = OwnedProblem {
                     theta0_rad: 0.05 * (0.21 * x).sin(),
                     depth0_m: base + offset,
                     surge_mps: 1.0 + 0.6 * (0.5 + 0.5 * (0.13 * x).cos()),
                     depth_ref_m: (0..n).map(|k| base + 0.05 * k as f64 * x.sin()).collect(),
                     depth_lower_m: vec![cfg.depth_min_m; n],
-                    depth_upper_m: vec![cfg.depth_max_m; n],
+                    depth_upper_m: vec![hi; n],
                     draft_m: vec![4.0; n + 1],
                 };
                 let prob = MpcProblem {
@@ -1304,85 +1495,102 @@ mod tests {
                 };
                 let qbar: Vec<f64> = (0..n).map(|k| 0.01 * ((i + k) as f64).sin()).collect();
                 let lin = mpc.linearise(&prob, &qbar);
-                let Some(x) = mpc.unconstrained_optimum(&prob, &qbar, &lin) else {
+                let Some(x) = mpc.direct_optimum(&prob, &qbar, &lin) else {
                     declined += 1;
                     continue;
                 };
-                answered += 1;
-                let (f, a, b) = mpc.assemble(&prob, &qbar, &lin);
-                // Tight tolerances: the reference's own error must be far below the test's.
-                let settings = DefaultSettingsBuilder::default()
-                    .verbose(false)
-                    .tol_gap_abs(1e-12)
-                    .tol_gap_rel(1e-12)
-                    .tol_feas(1e-12)
-                    .tol_ktratio(1e-10)
-                    .max_iter(200)
-                    .build()
-                    .unwrap();
-                let mut reference =
-                    DefaultSolver::new(&mpc.cost_matrix(), &f, &a, &b, &mpc.cones(), settings)
-                        .unwrap();
-                reference.solve();
-                assert_eq!(reference.solution.status, SolverStatus::Solved);
-                let xr = &reference.solution.x;
-                let (obj, obj_ref) = (qp_objective(&mpc, &f, &x), qp_objective(&mpc, &f, xr));
-                // The exact optimum is never above Clarabel's answer.
-                assert!(
-                    obj <= obj_ref + 1e-10 * obj_ref.abs(),
-                    "problem {i}: objective {obj} above Clarabel's {obj_ref}"
-                );
-                assert!(
-                    (obj - obj_ref).abs() < 1e-8 * obj_ref.abs().max(1.0),
-                    "problem {i}: objective {obj} vs {obj_ref}"
-                );
-                for k in 0..n {
-                    assert!(
-                        (x[k] - xr[k]).abs() < 1e-7,
-                        "problem {i}: q[{k}] {} vs {}",
-                        x[k],
-                        xr[k]
-                    );
-                    assert!((x[n + k] - xr[n + k]).abs() < 1e-7, "problem {i}: θ[{k}]");
-                    assert!(
-                        (x[2 * n + k] - xr[2 * n + k]).abs() < 1e-8,
-                        "problem {i}: d[{k}]"
-                    );
-                    assert!(xr[3 * n + k].abs() < 1e-7, "problem {i}: s[{k}]");
+                let at_limit = (0..n).any(|k| {
+                    (x[k].abs() - cfg.q_limit_rad_s).abs() < 1e-9
+                        || (x[n + k].abs() - cfg.theta_limit_rad).abs() < 1e-9
+                });
+                if at_limit {
+                    held += 1;
+                } else {
+                    free += 1;
                 }
+                let (f, a, b) = mpc.assemble(&prob, &qbar, &lin);
+                let xr = tight_reference(&mpc, &f, &a, &b);
+                assert_matches_reference(&mpc, (&f, &a, &b), &x, &xr, &format!("problem {i}"));
             }
         }
         assert!(
-            answered >= 50 && declined >= 50,
-            "{answered} answered, {declined} declined"
+            free >= 50 && held >= 50 && declined >= 20,
+            "{free} answered free, {held} holding bounds, {declined} declined"
         );
     }
 
-    /// The shortcut declines where a bound binds: a large depth error, the pitch-rate limit
-    /// alone, the pitch limit alone, each soft depth bound alone, and contradicting soft bounds. [`AltitudeMpc::solve`] still answers each through Clarabel. Each of the
-    /// shortcut's four bound tests, left out, fails one of these cases.
+    /// The bounds on q and θ are held without Clarabel: a large depth error (both bind), the
+    /// pitch-rate limit alone, the pitch limit alone, and a case whose working set must shed
+    /// bounds. Each answer holds a bound and matches the tight Clarabel reference; a direct path
+    /// that ignored either kind of bound, or never dropped one, fails.
     #[test]
-    fn a_binding_bound_goes_to_clarabel() {
+    fn rate_and_pitch_bounds_are_held_without_clarabel() {
         let thesis = MpcConfig::thesis();
         let n = thesis.horizon_steps;
-        for (r_q, theta0, d0, d_ref, lo, hi) in [
-            (thesis.r_q, 0.0, 10.0, 14.0, 0.0, 15.0),
-            // The rate limit alone: 0.2 m of depth error, the unconstrained optimum asks for
-            // 0.34 rad/s (limit 0.26) and pitches to 0.12 rad only.
-            (thesis.r_q, 0.0, 10.0, 10.2, 0.0, 15.0),
-            // A heavier rate penalty: the unconstrained optimum keeps |q| ≤ 0.11 rad/s but
-            // pitches to 0.30 rad, past the 0.26 rad limit (a test without it fails here).
-            (20.0, 0.95 * thesis.theta_limit_rad, 10.0, 9.3, 0.0, 15.0),
-            // The soft upper, then the soft lower depth bound alone: the unconstrained optimum
-            // overshoots to 11.07 m (9.93 m) with |q| ≤ 0.12 rad/s and |θ| ≤ 0.09 rad.
-            (20.0, 0.0, 10.9, 11.2, 0.0, 11.0),
-            (20.0, 0.0, 9.1, 8.8, 9.0, 15.0),
-            (thesis.r_q, 0.0, 10.0, 10.0, 11.0, 9.0),
+        for (r_q, theta0, d0, d_ref) in [
+            (thesis.r_q, 0.0, 10.0, 14.0),
+            // 0.2 m of depth error: the unconstrained minimiser asks for 0.34 rad/s (limit
+            // 0.26) and pitches to 0.12 rad only.
+            (thesis.r_q, 0.0, 10.0, 10.2),
+            // A heavier rate penalty: the unconstrained minimiser keeps |q| ≤ 0.11 rad/s but
+            // pitches to 0.30 rad, past the 0.26 rad limit.
+            (20.0, 0.95 * thesis.theta_limit_rad, 10.0, 9.3),
+            // A light rate penalty, nose down at 13.5° with the reference 3 m shallower: the
+            // active-set method meets bounds on its way that do not bind at the optimum, and
+            // must let them go again (one that never drops a bound fails here).
+            (0.1, -0.9 * thesis.theta_limit_rad, 10.0, 7.0),
         ] {
             let cfg = MpcConfig { r_q, ..thesis };
             let mut mpc = AltitudeMpc::new(&cfg, n);
             let owned = OwnedProblem {
                 theta0_rad: theta0,
+                depth0_m: d0,
+                surge_mps: 1.3,
+                depth_ref_m: vec![d_ref; n],
+                depth_lower_m: vec![cfg.depth_min_m; n],
+                depth_upper_m: vec![cfg.depth_max_m; n],
+                draft_m: vec![0.0; n + 1],
+            };
+            let prob = owned.view();
+            let qbar = vec![0.0; n];
+            let what = format!("θ0 {theta0}, d_ref {d_ref}, R {r_q}");
+            let lin = mpc.linearise(&prob, &qbar);
+            let x = mpc
+                .direct_optimum(&prob, &qbar, &lin)
+                .unwrap_or_else(|| panic!("{what}: declined"));
+            assert!(
+                (0..n).any(|k| (x[k].abs() - cfg.q_limit_rad_s).abs() < 1e-9
+                    || (x[n + k].abs() - cfg.theta_limit_rad).abs() < 1e-9),
+                "{what}: no bound held"
+            );
+            let (f, a, b) = mpc.assemble(&prob, &qbar, &lin);
+            let xr = tight_reference(&mpc, &f, &a, &b);
+            assert_matches_reference(&mpc, (&f, &a, &b), &x, &xr, &what);
+            let sol = mpc.solve(&prob);
+            assert!(
+                sol.status.is_ok() && sol.solver_iterations == 0,
+                "{what}: {sol:?}"
+            );
+        }
+    }
+
+    /// A binding soft depth bound goes to Clarabel: the upper bound alone, the lower bound alone
+    /// (the minimiser under the bounds on q and θ overshoots to 11.07 m, 8.93 m with |q| ≤ 0.12
+    /// rad/s and |θ| ≤ 0.09 rad), and contradicting bounds. [`AltitudeMpc::solve`] still answers
+    /// each through Clarabel; a direct path without either depth test fails here.
+    #[test]
+    fn a_binding_depth_bound_goes_to_clarabel() {
+        let thesis = MpcConfig::thesis();
+        let n = thesis.horizon_steps;
+        for (r_q, d0, d_ref, lo, hi) in [
+            (20.0, 10.9, 11.2, 0.0, 11.0),
+            (20.0, 9.1, 8.8, 9.0, 15.0),
+            (thesis.r_q, 10.0, 10.0, 11.0, 9.0),
+        ] {
+            let cfg = MpcConfig { r_q, ..thesis };
+            let mut mpc = AltitudeMpc::new(&cfg, n);
+            let owned = OwnedProblem {
+                theta0_rad: 0.0,
                 depth0_m: d0,
                 surge_mps: 1.3,
                 depth_ref_m: vec![d_ref; n],
@@ -1394,8 +1602,8 @@ mod tests {
             let qbar = vec![0.0; n];
             let lin = mpc.linearise(&prob, &qbar);
             assert!(
-                mpc.unconstrained_optimum(&prob, &qbar, &lin).is_none(),
-                "θ0 {theta0}, d_ref {d_ref}, bounds {lo}..{hi}"
+                mpc.direct_optimum(&prob, &qbar, &lin).is_none(),
+                "d_ref {d_ref}, bounds {lo}..{hi}"
             );
             let sol = mpc.solve(&prob);
             assert!(sol.status.is_ok(), "{sol:?}");
