@@ -382,10 +382,12 @@ fn mpc_diagnostics_on_every_solve_tick() {
     assert!(looks.windows(2).all(|w| w[1] - w[0] == 5));
 }
 
-/// A solver budget of one Clarabel iteration cannot converge: every solve fails
-/// (IterationLimit, published as `BudgetExceeded`), the PI of eq. 2.42 takes over, each failure
-/// is an `mpc_fallback` event, and `report.json` counts them all in `mpc_fallbacks`: 101 solves
-/// on 20 s (ticks 0, 5, …, 500).
+/// A solver budget of one Clarabel iteration cannot converge: every solve that reaches Clarabel
+/// fails (IterationLimit, published as `BudgetExceeded`), the PI of eq. 2.42 takes over, each
+/// failure is an `mpc_fallback` event, and `report.json` counts them all in `mpc_fallbacks`. The
+/// solves the MPC's direct path answers (no soft depth bound binding) need no Clarabel iteration
+/// and stay `Solved`. 101 solves on 20 s (ticks 0, 5, …, 500), both kinds among them (observed:
+/// 94 failures, 7 direct answers).
 #[test]
 fn mpc_fallbacks_are_counted_in_the_report() {
     let r = run_edited(
@@ -402,9 +404,14 @@ fn mpc_fallbacks_are_counted_in_the_report() {
     assert_eq!(solve_ticks, 101);
     assert!(status
         .iter()
-        .all(|s| s.is_empty() || *s == "BudgetExceeded"));
-    assert_eq!(r.events_of("mpc_fallback").len(), solve_ticks);
-    assert_eq!(r.report["mpc_fallbacks"], solve_ticks as u64);
+        .all(|s| s.is_empty() || *s == "BudgetExceeded" || *s == "Solved"));
+    let failed = status.iter().filter(|s| **s == "BudgetExceeded").count();
+    assert!(
+        failed >= 20 && failed < solve_ticks,
+        "{failed} of {solve_ticks} solves failed"
+    );
+    assert_eq!(r.events_of("mpc_fallback").len(), failed);
+    assert_eq!(r.report["mpc_fallbacks"], failed as u64);
     // The PI kept flying: no collision, θ_d within the ±15° reference limit.
     assert_eq!(r.collisions(), 0);
     assert!(r
