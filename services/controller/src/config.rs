@@ -226,7 +226,8 @@ pub struct MpcConfig {
     /// rollout under its solution within this \[m\] (the next linearisation would change nothing
     /// that matters), or when max |Δq| between iterates is below 1e-9 rad/s.
     pub sqp_tolerance_m: f64,
-    /// Clarabel's `max_iter` per QP; reaching it is a failed solve (fallback).
+    /// Clarabel's `max_iter` per QP (the QPs the MPC's direct path leaves to it: a soft depth
+    /// bound binds); reaching it is a failed solve (fallback).
     pub solver_max_iterations: u32,
     /// How the MPC's pitch rate becomes the desired pitch θ_d (see [`ThetaDMode`]).
     pub theta_d_mode: ThetaDMode,

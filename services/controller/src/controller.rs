@@ -285,7 +285,8 @@ pub struct MpcDiagnostics {
     pub last_status: Option<MpcStatus>,
     /// SQP iterations of this tick's solve (0 when none ran).
     pub sqp_iterations: u32,
-    /// Clarabel iterations of this tick's solve (0 when none ran).
+    /// Clarabel iterations of this tick's solve (0 when none ran, or when the MPC's direct path
+    /// answered every QP).
     pub solver_iterations: u32,
     /// First move q*_0 of the last successful solve, integrated into θ_d [rad/s].
     pub first_move_rad_s: f64,

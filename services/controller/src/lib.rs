@@ -10,7 +10,8 @@
 //! * [`autopilot`] — speed, heading, altitude/depth and pitch loops, eq. 2.40–2.44, Table C.1, with
 //!   the sign conventions against the plant's actuators.
 //! * [`uhi_law`] — the UHI altitude law, eq. 3.10, Tables 4.1/4.2, low-radiance log.
-//! * [`mpc`] — the altitude MPC, eq. 3.11, Table 4.3, a sequential QP on Clarabel.
+//! * [`mpc`] — the altitude MPC, eq. 3.11, Table 4.3, a sequential QP: solved directly where no
+//!   soft depth bound binds, on Clarabel where one does.
 //! * [`preview`] — the look-ahead ice-draft store for the preview MPC.
 //! * [`controller`] — [`Controller::new`] / [`Controller::step`] composing all of the above.
 //!
@@ -29,7 +30,9 @@
 //!   k = 0..N−1, which leaves the last move without effect); Q_x must be 0 (no surge reference).
 //!   Depth limits are soft (slacks, heavily penalised); |q| and |θ| limits are hard.
 //! * **MPC discretisation**: exact for a pitch rate held over T; solved as a sequential QP
-//!   (≤ `sqp_max_iterations` QPs) on Clarabel in the sparse (non-condensed) form.
+//!   (≤ `sqp_max_iterations` QPs). Each QP is first solved over the pitch rates alone, with their
+//!   bounds held by an active-set method (the direct path), and goes to Clarabel, in the sparse
+//!   (non-condensed) form, where that answer breaks a soft depth bound.
 //! * **θ_d from the MPC** ([`config::ThetaDMode`]): `integrate` (thesis, default) integrates q
 //!   from the measured pitch; on the floe plant with the Table C.1 pitch gains it runs away in a
 //!   closed-loop altitude step (θ_d keeps integrating while the pitch loop lags: a ±15°
