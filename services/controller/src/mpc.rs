@@ -833,8 +833,9 @@ impl AltitudeMpc {
 /// 4.3 problem (N = 10) along a closed-loop-like sequence — the depth reference varies slowly
 /// (±2 m sine, period ~60 solves) and the next state is the predicted state one step ahead, so the
 /// warm start is as in a run. Returns the Clarabel iterations summed (so the work is not optimised
-/// away). For reference, solves timed inside a closed loop with the plant (`floe bench`, 2-core
-/// VM) take a median of ~0.08–0.10 ms and a p99 of ~0.22–0.29 ms of CPU at N = 10.
+/// away; a QP the direct path answers adds none). For reference, solves timed inside a closed
+/// loop with the plant (`floe bench`, 2-core VM) take a median of ~0.003–0.004 ms and a p99 of
+/// ~0.20–0.29 ms of CPU at N = 10 (the p99 is the QPs that reach Clarabel).
 pub fn bench_mpc(solves: usize) -> u64 {
     let cfg = MpcConfig::thesis();
     let n = cfg.horizon_steps;
