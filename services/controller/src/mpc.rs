@@ -1278,6 +1278,20 @@ mod tests {
         }
     }
 
+    /// A problem at 1.3 m/s with a constant depth reference and constant soft bounds, under no
+    /// ice (draft 0).
+    fn level_problem(n: usize, theta0: f64, d0: f64, d_ref: f64, lo: f64, hi: f64) -> OwnedProblem {
+        OwnedProblem {
+            theta0_rad: theta0,
+            depth0_m: d0,
+            surge_mps: 1.3,
+            depth_ref_m: vec![d_ref; n],
+            depth_lower_m: vec![lo; n],
+            depth_upper_m: vec![hi; n],
+            draft_m: vec![0.0; n + 1],
+        }
+    }
+
     /// A sequence of closed-loop-like problems (as [`bench_mpc`]) at 1.3 m/s within the
     /// config's depth range: the depth reference moves, the state follows the prediction, and
     /// every fifth problem starts deeper.
@@ -1543,15 +1557,7 @@ mod tests {
         ] {
             let cfg = MpcConfig { r_q, ..thesis };
             let mut mpc = AltitudeMpc::new(&cfg, n);
-            let owned = OwnedProblem {
-                theta0_rad: theta0,
-                depth0_m: d0,
-                surge_mps: 1.3,
-                depth_ref_m: vec![d_ref; n],
-                depth_lower_m: vec![cfg.depth_min_m; n],
-                depth_upper_m: vec![cfg.depth_max_m; n],
-                draft_m: vec![0.0; n + 1],
-            };
+            let owned = level_problem(n, theta0, d0, d_ref, cfg.depth_min_m, cfg.depth_max_m);
             let prob = owned.view();
             let qbar = vec![0.0; n];
             let what = format!("θ0 {theta0}, d_ref {d_ref}, R {r_q}");
@@ -1590,15 +1596,7 @@ mod tests {
         ] {
             let cfg = MpcConfig { r_q, ..thesis };
             let mut mpc = AltitudeMpc::new(&cfg, n);
-            let owned = OwnedProblem {
-                theta0_rad: 0.0,
-                depth0_m: d0,
-                surge_mps: 1.3,
-                depth_ref_m: vec![d_ref; n],
-                depth_lower_m: vec![lo; n],
-                depth_upper_m: vec![hi; n],
-                draft_m: vec![0.0; n + 1],
-            };
+            let owned = level_problem(n, 0.0, d0, d_ref, lo, hi);
             let prob = owned.view();
             let qbar = vec![0.0; n];
             let lin = mpc.linearise(&prob, &qbar);
@@ -1628,15 +1626,7 @@ mod tests {
             (14.6, 14.5, 4.0, 14.0),
             (9.0, 10.0, 4.0, 14.0),
         ] {
-            let owned = OwnedProblem {
-                theta0_rad: 0.0,
-                depth0_m: d0,
-                surge_mps: 1.3,
-                depth_ref_m: vec![d_ref; n],
-                depth_lower_m: vec![lo; n],
-                depth_upper_m: vec![hi; n],
-                draft_m: vec![0.0; n + 1],
-            };
+            let owned = level_problem(n, 0.0, d0, d_ref, lo, hi);
             let prob = owned.view();
             let qbar = vec![0.0; n];
             let (f, a, b) = mpc.assemble(&prob, &qbar, &mpc.linearise(&prob, &qbar));
