@@ -235,6 +235,22 @@ impl CscBuilder {
     }
 }
 
+/// The normals a_i of the 4N bounds on q and θ ([`AltitudeMpc::bound_limit`] has the rows'
+/// order and their b_i): ±e_k for the rates, ±T (1 for j ≤ k) for θ_{k+1}.
+fn bound_normals(n: usize, dt_s: f64) -> Vec<DVector<f64>> {
+    (0..4 * n)
+        .map(|i| {
+            let (kind, k) = (i / n, i % n);
+            let sign = if kind % 2 == 0 { 1.0 } else { -1.0 };
+            if kind < 2 {
+                DVector::from_fn(n, |j, _| if j == k { sign } else { 0.0 })
+            } else {
+                DVector::from_fn(n, |j, _| if j <= k { sign * dt_s } else { 0.0 })
+            }
+        })
+        .collect()
+}
+
 /// The depth map linearised along an iterate q̄ ([`AltitudeMpc::linearise`]).
 struct Linearised {
     /// θ̄_k and d̄_k, k = 0..N: the rollout under q̄.
@@ -278,6 +294,8 @@ pub struct AltitudeMpc {
     /// Try [`Self::direct_optimum`] before Clarabel (always, but in tests that hold
     /// Clarabel's path on its own).
     direct_first: bool,
+    /// [`bound_normals`] of this horizon.
+    normals: Vec<DVector<f64>>,
 }
 
 impl Clone for AltitudeMpc {
@@ -290,6 +308,7 @@ impl Clone for AltitudeMpc {
             prev_q: self.prev_q.clone(),
             solver: None,
             direct_first: self.direct_first,
+            normals: self.normals.clone(),
         }
     }
 }
@@ -316,6 +335,7 @@ impl AltitudeMpc {
             prev_q: None,
             solver: None,
             direct_first: true,
+            normals: bound_normals(horizon_steps, cfg.dt_s),
         }
     }
 
@@ -500,25 +520,19 @@ impl AltitudeMpc {
     }
 
     /// Bound `i` on q as a row `a_iᵀ q ≤ b_i`: i = k, N + k, 2N + k, 3N + k for q_k ≤ q_lim,
-    /// −q_k ≤ q_lim, θ_{k+1} ≤ θ_lim, −θ_{k+1} ≤ θ_lim (θ_{k+1} − θ_0 = T Σ_{j≤k} q_j).
-    fn bound_row(&self, i: usize, theta0: f64) -> (DVector<f64>, f64) {
-        let (n, cfg) = (self.n, &self.cfg);
-        let (kind, k) = (i / n, i % n);
-        let sign = if kind % 2 == 0 { 1.0 } else { -1.0 };
-        if kind < 2 {
-            (
-                DVector::from_fn(n, |j, _| if j == k { sign } else { 0.0 }),
-                cfg.q_limit_rad_s,
-            )
-        } else {
-            (
-                DVector::from_fn(n, |j, _| if j <= k { sign * cfg.dt_s } else { 0.0 }),
-                cfg.theta_limit_rad - sign * theta0,
-            )
+    /// −q_k ≤ q_lim, θ_{k+1} ≤ θ_lim, −θ_{k+1} ≤ θ_lim (θ_{k+1} − θ_0 = T Σ_{j≤k} q_j). Its
+    /// normal a_i is a function of the horizon and T alone, built once ([`AltitudeMpc::new`]);
+    /// this is its b_i.
+    fn bound_limit(&self, i: usize, theta0: f64) -> f64 {
+        let kind = i / self.n;
+        match kind {
+            0 | 1 => self.cfg.q_limit_rad_s,
+            2 => self.cfg.theta_limit_rad - theta0,
+            _ => self.cfg.theta_limit_rad + theta0,
         }
     }
 
-    /// The minimiser of ½ qᵀ H q + gᵀ q under the 4N bounds on q and θ ([`Self::bound_row`]),
+    /// The minimiser of ½ qᵀ H q + gᵀ q under the 4N bounds on q and θ ([`Self::bound_limit`]),
     /// given H's factorisation and the unconstrained minimiser `q_free` = −H⁻¹ g; `None` when
     /// θ_0 itself is out of bounds, when it is not settled within [`DIRECT_MAX_STEPS`], or when
     /// a factorisation fails.
@@ -540,8 +554,9 @@ impl AltitudeMpc {
         theta0: f64,
     ) -> Option<DVector<f64>> {
         let n = self.n;
-        let rows: Vec<(DVector<f64>, f64)> =
-            (0..4 * n).map(|i| self.bound_row(i, theta0)).collect();
+        let rows: Vec<(&DVector<f64>, f64)> = (0..4 * n)
+            .map(|i| (&self.normals[i], self.bound_limit(i, theta0)))
+            .collect();
         let feasible = |q: &DVector<f64>| rows.iter().all(|(a, b)| a.dot(q) <= *b);
         if feasible(q_free) {
             return Some(q_free.clone());
@@ -601,7 +616,7 @@ impl AltitudeMpc {
             }
             q.axpy(alpha, &step, 1.0);
             if let Some(i) = blocking {
-                working.push((i, chol.solve(&rows[i].0)));
+                working.push((i, chol.solve(rows[i].0)));
             }
         }
         None
