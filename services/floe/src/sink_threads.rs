@@ -26,11 +26,16 @@ use floe_recorder::Recorder;
 
 use crate::run::{RunWriter, SampleRef};
 
-/// Copies of complete ticks: every sample's key, encoding and payload in one buffer.
+/// Copies of complete ticks: every sample's key and encoding in one text buffer, its payload
+/// in one byte buffer.
 #[derive(Default)]
 pub(crate) struct TickCopy {
+    /// Keys and encodings: text, so a range of it is a `&str` without a UTF-8 check (which
+    /// was 4 % of each sink thread's instructions when they shared the payloads' buffer).
+    text: String,
     bytes: Vec<u8>,
-    /// (key, encoding, payload) of each sample, as ranges of `bytes`.
+    /// (key, encoding) as ranges of `text` and the payload as a range of `bytes`, of each
+    /// sample.
     samples: Vec<[Range<usize>; 3]>,
     /// (tick, sim time [ns], its samples as a range of `samples`).
     ticks: Vec<(u64, u64, Range<usize>)>,
@@ -39,26 +44,28 @@ pub(crate) struct TickCopy {
 impl TickCopy {
     fn with_capacity(ticks: usize) -> TickCopy {
         TickCopy {
+            text: String::with_capacity(ticks * 256),
             bytes: Vec::with_capacity(ticks * 2048),
             samples: Vec::with_capacity(ticks * 8),
             ticks: Vec::with_capacity(ticks),
         }
     }
 
-    fn put(&mut self, b: &[u8]) -> Range<usize> {
-        let start = self.bytes.len();
-        self.bytes.extend_from_slice(b);
-        start..self.bytes.len()
+    fn put_text(&mut self, t: &str) -> Range<usize> {
+        let start = self.text.len();
+        self.text.push_str(t);
+        start..self.text.len()
     }
 
     /// Appends one tick, its samples in their (key) order.
     fn push(&mut self, tick: u64, sim_time_ns: u64, samples: &[SampleView<'_>]) {
         let first = self.samples.len();
         for s in samples {
-            let k = self.put(s.key.as_bytes());
-            let e = self.put(s.encoding.as_bytes());
-            let p = self.put(s.payload);
-            self.samples.push([k, e, p]);
+            let k = self.put_text(s.key);
+            let e = self.put_text(s.encoding);
+            let start = self.bytes.len();
+            self.bytes.extend_from_slice(s.payload);
+            self.samples.push([k, e, start..self.bytes.len()]);
         }
         self.ticks
             .push((tick, sim_time_ns, first..self.samples.len()));
@@ -70,10 +77,6 @@ impl TickCopy {
 
     /// Each tick (tick, sim time [ns], its samples in key order), in the order pushed.
     fn for_each(&self, mut f: impl FnMut(u64, u64, &[SampleRef<'_>])) {
-        let text = |r: &Range<usize>| {
-            // Copied from `String`s, so always UTF-8.
-            std::str::from_utf8(&self.bytes[r.clone()]).unwrap_or_default()
-        };
         let mut refs: Vec<SampleRef<'_>> = Vec::with_capacity(16);
         for (tick, ns, range) in &self.ticks {
             refs.clear();
@@ -81,8 +84,9 @@ impl TickCopy {
                 self.samples[range.clone()]
                     .iter()
                     .map(|[k, e, p]| SampleRef {
-                        key: text(k),
-                        encoding: text(e),
+                        // Ranges of whole `&str`s pushed: always on character boundaries.
+                        key: &self.text[k.clone()],
+                        encoding: &self.text[e.clone()],
                         payload: &self.bytes[p.clone()],
                     }),
             );

@@ -25,6 +25,7 @@
 //! (one chunk per entity per flush) rather than one `log` call per value, which keeps the
 //! recorder's cost per tick small next to the co-simulation's.
 
+use std::cell::Cell;
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
@@ -183,11 +184,12 @@ pub struct Recorder {
     rec: RecordingStream,
     cfg: RecorderConfig,
     dt_ns: u64,
-    /// The series columns, in the order their paths first came (the [`tick_values`] order).
-    columns: Vec<(&'static str, Column)>,
-    /// Where the next series path is looked for first in `columns` (the order repeats every
-    /// tick, so the lookup is one comparison per value, not a map search).
-    cursor: usize,
+    /// The series columns, one per [`STYLES`] entry, in its order ([`tick_values`] names a
+    /// value's column by its index).
+    columns: Vec<Column>,
+    /// The tick whose time the stream's clock has yet to be set to: only logs that are not
+    /// columns read that clock, so it is set just before one ([`clock`]).
+    pending_time: Cell<Option<(u64, u64)>>,
     poses: BTreeMap<&'static str, PoseColumn>,
     los: BeamColumn,
     buffered_ticks: usize,
@@ -231,8 +233,8 @@ impl Recorder {
         let r = Recorder {
             rec,
             dt_ns,
-            columns: Vec::with_capacity(STYLES.len()),
-            cursor: 0,
+            columns: STYLES.iter().map(|_| Column::default()).collect(),
+            pending_time: Cell::new(None),
             poses: BTreeMap::new(),
             los: BeamColumn::default(),
             buffered_ticks: 0,
@@ -265,9 +267,10 @@ impl Recorder {
         self
     }
 
-    /// The recording stream (e.g. to flush it or add sinks).
+    /// The recording stream (e.g. to flush it or add sinks), its clock at the last tick
+    /// recorded.
     pub fn stream(&self) -> &RecordingStream {
-        &self.rec
+        self.clock()
     }
 
     fn log_static(&self) -> Result<(), RecorderError> {
@@ -414,14 +417,18 @@ impl Recorder {
     }
 
     fn set_time(&self, tick: u64, sim_time_ns: u64) {
-        self.rec.set_time_sequence(TICK, tick as i64);
-        self.rec
-            .set_time(SIM_TIME, TimeCell::from_duration_nanos(sim_time_ns as i64));
+        self.pending_time.set(None);
+        set_time(&self.rec, tick, sim_time_ns);
+    }
+
+    /// The stream, its clock set to the tick being recorded (for a `log`, which reads it).
+    fn clock(&self) -> &RecordingStream {
+        clock(&self.rec, &self.pending_time)
     }
 
     fn event(&mut self, source: &str, e: &EventRecord) -> Result<(), RecorderError> {
         self.stats.events += 1;
-        self.rec.log(
+        self.clock().log(
             "events",
             &rerun::TextLog::new(format!("[{source}] {}: {}", e.kind, e.message))
                 .with_level(level(e.severity)),
@@ -481,7 +488,10 @@ impl Recorder {
         let e: StateEstimate = decode(get(KEYS[2])?, "StateEstimate").map_err(bad(KEYS[2]))?;
         let c: ControlOutput = decode(get(KEYS[3])?, "ControlOutput").map_err(bad(KEYS[3]))?;
         let m: MissionStatus = decode(get(KEYS[4])?, "MissionStatus").map_err(bad(KEYS[4]))?;
-        self.set_time(tick, sim_time_ns);
+        // The columns carry their own times: the stream's clock (two thread-local map
+        // updates, 4 % of the recorder's instructions when set every tick) is set only when
+        // something is logged at this tick.
+        self.pending_time.set(Some((tick, sim_time_ns)));
         let ticks = tick as i64;
         let ns = sim_time_ns as i64;
         let data = TickData {
@@ -491,12 +501,13 @@ impl Recorder {
             control: &c,
             mission: &m,
         };
-        for (path, v) in tick_values(&data, &self.cfg) {
-            let col = self.column(path);
+        let columns = &mut self.columns;
+        tick_values(&data, &self.cfg, |i, v| {
+            let col = &mut columns[i];
             col.ticks.push(ticks);
             col.times_ns.push(ns);
             col.values.push(v);
-        }
+        });
         for (path, eta) in [("world/vehicle", &t.eta), ("world/estimate", &e.eta)] {
             let q = quat_ned_from_body(eta[3], eta[4], eta[5]);
             let p = self.poses.entry(path).or_default();
@@ -510,14 +521,16 @@ impl Recorder {
 
         // Trajectories.
         if tick.is_multiple_of(TRAIL_STRIDE) {
+            let rec = clock(&self.rec, &self.pending_time);
             self.trail_true
-                .push(&self.rec, view([t.eta[0], t.eta[1], t.eta[2]]))?;
+                .push(rec, view([t.eta[0], t.eta[1], t.eta[2]]))?;
             self.trail_est
-                .push(&self.rec, view([e.eta[0], e.eta[1], e.eta[2]]))?;
+                .push(rec, view([e.eta[0], e.eta[1], e.eta[2]]))?;
         }
         if tick.is_multiple_of(TRAIL_EVERY) {
-            self.trail_true.log(&self.rec)?;
-            self.trail_est.log(&self.rec)?;
+            let rec = clock(&self.rec, &self.pending_time);
+            self.trail_true.log(rec)?;
+            self.trail_est.log(rec)?;
         }
 
         // LOS look-ahead beam (eq. 2.46–2.47), from the estimated position the controller
@@ -550,7 +563,7 @@ impl Recorder {
                 })
                 .collect();
             if pts.len() >= 2 {
-                self.rec.log(
+                self.clock().log(
                     "world/mpc/prediction",
                     &rerun::LineStrips3D::new([pts])
                         .with_colors([color([148, 103, 189])])
@@ -584,7 +597,7 @@ impl Recorder {
                 self.event("plant", &ev)?;
             }
             self.stats.collisions = self.collisions.len() as u64;
-            self.rec.log(
+            self.clock().log(
                 "world/collisions",
                 &rerun::Points3D::new(self.collisions.clone())
                     .with_labels(self.collision_labels.clone()),
@@ -605,24 +618,6 @@ impl Recorder {
         Ok(())
     }
 
-    /// The column of series `path`: looked for from the cursor on (wrapping round), added at
-    /// the end when new.
-    fn column(&mut self, path: &'static str) -> &mut Column {
-        let n = self.columns.len();
-        // The paths are the `tick_values` literals: the same pointer every tick, so the
-        // pointer comparison hits and the bytes are compared only when it misses.
-        let same = |a: &str| std::ptr::eq(a, path) || a == path;
-        let found = (0..n)
-            .map(|i| (self.cursor + i) % n)
-            .find(|&i| same(self.columns[i].0));
-        let i = found.unwrap_or_else(|| {
-            self.columns.push((path, Column::default()));
-            n
-        });
-        self.cursor = (i + 1) % self.columns.len();
-        &mut self.columns[i].1
-    }
-
     /// Sends every buffered column (one chunk per entity).
     pub fn flush_columns(&mut self) -> Result<(), RecorderError> {
         self.last_flush = Instant::now();
@@ -633,14 +628,14 @@ impl Recorder {
                 TimeColumn::new(Some(true), Timeline::new_duration(SIM_TIME), ns.into()),
             ]
         };
-        for (path, col) in &mut self.columns {
+        for (style, col) in STYLES.iter().zip(&mut self.columns) {
             if col.values.is_empty() {
                 continue;
             }
             let n = col.values.len();
             let col = std::mem::replace(col, Column::with_capacity(n));
             self.rec.send_columns(
-                *path,
+                style.path,
                 time_columns(col.ticks, col.times_ns),
                 rerun::Scalars::new(col.values).columns_of_unit_batches()?,
             )?;
@@ -704,6 +699,20 @@ impl Recorder {
             &rerun::TextLog::new(format!("[recorder] {message}")).with_level(level(severity)),
         );
     }
+}
+
+/// Sets the stream's clock (this thread's) to `tick` and its sim time.
+fn set_time(rec: &RecordingStream, tick: u64, sim_time_ns: u64) {
+    rec.set_time_sequence(TICK, tick as i64);
+    rec.set_time(SIM_TIME, TimeCell::from_duration_nanos(sim_time_ns as i64));
+}
+
+/// `rec` with its clock at the pending tick, if one is pending (then no longer).
+fn clock<'a>(rec: &'a RecordingStream, pending: &Cell<Option<(u64, u64)>>) -> &'a RecordingStream {
+    if let Some((tick, ns)) = pending.take() {
+        set_time(rec, tick, ns);
+    }
+    rec
 }
 
 impl TickSink for Recorder {

@@ -279,134 +279,192 @@ fn specific_force(eta: &[f64; 6], nu: &[f64; 6], nu_dot: &[f64; 6], g: f64) -> [
     ]
 }
 
-/// The values of every series at one tick (only those that exist), in [`STYLES`] order.
-pub fn tick_values(d: &TickData<'_>, cfg: &RecorderConfig) -> Vec<(&'static str, f64)> {
+/// `a` and `b` equal, at compile time.
+const fn same_path(a: &str, b: &str) -> bool {
+    let (a, b) = (a.as_bytes(), b.as_bytes());
+    if a.len() != b.len() {
+        return false;
+    }
+    let mut i = 0;
+    while i < a.len() {
+        if a[i] != b[i] {
+            return false;
+        }
+        i += 1;
+    }
+    true
+}
+
+/// The index of series `path` in [`STYLES`]; a path that is not there fails the build where
+/// [`series!`] names it.
+pub const fn style_index(path: &str) -> usize {
+    let mut i = 0;
+    while i < STYLES.len() {
+        if same_path(STYLES[i].path, path) {
+            return i;
+        }
+        i += 1;
+    }
+    panic!("a series path that STYLES does not list")
+}
+
+/// The [`STYLES`] index of a series path, found at compile time.
+macro_rules! series {
+    ($path:literal) => {{
+        const I: usize = style_index($path);
+        I
+    }};
+}
+
+/// The values of every series at one tick (only those that exist), handed to `out` as
+/// (index in [`STYLES`], value) in [`STYLES`] order: the recorder keeps one column per style,
+/// so a value goes to its column without a lookup by path.
+pub fn tick_values(d: &TickData<'_>, cfg: &RecorderConfig, mut out: impl FnMut(usize, f64)) {
     let (t, fr, e, c, m) = (d.truth, d.frame, d.estimate, d.control, d.mission);
-    let mut v: Vec<(&'static str, f64)> = Vec::with_capacity(STYLES.len());
-    let mut put = |path: &'static str, x: f64| {
+    let mut put = |i: usize, x: f64| {
         if x.is_finite() {
-            v.push((path, x));
+            out(i, x);
         }
     };
-    put("plots/depth/true", t.eta[2]);
-    put("plots/depth/estimate", e.eta[2]);
-    put("plots/depth/desired", c.desired_depth_m);
-    put("plots/depth/ice_draft", t.ice_draft_m);
-    put("plots/altitude/true", t.altitude_m);
+    put(series!("plots/depth/true"), t.eta[2]);
+    put(series!("plots/depth/estimate"), e.eta[2]);
+    put(series!("plots/depth/desired"), c.desired_depth_m);
+    put(series!("plots/depth/ice_draft"), t.ice_draft_m);
+    put(series!("plots/altitude/true"), t.altitude_m);
     if let Some(u) = &fr.uhi {
-        put("plots/altitude/uhi", u.altitude_m);
+        put(series!("plots/altitude/uhi"), u.altitude_m);
     }
-    put("plots/altitude/desired", c.desired_altitude_m);
-    put("plots/altitude/ice_draft", t.ice_draft_m);
+    put(series!("plots/altitude/desired"), c.desired_altitude_m);
+    put(series!("plots/altitude/ice_draft"), t.ice_draft_m);
     if let Some(u) = &fr.uhi {
-        put("plots/radiance/total", u.radiance);
-        put("plots/radiance/sun", u.sun_term);
-        put("plots/radiance/lamp", u.lamp_term);
+        put(series!("plots/radiance/total"), u.radiance);
+        put(series!("plots/radiance/sun"), u.sun_term);
+        put(series!("plots/radiance/lamp"), u.lamp_term);
     }
-    put("plots/radiance/l_min", cfg.l_min);
-    put("plots/shaft/applied", t.actuators[0]);
-    put("plots/shaft/commanded", c.command[0]);
-    put("plots/fins/stern", deg(t.actuators[1]));
-    put("plots/fins/stern_commanded", deg(c.command[1]));
-    put("plots/fins/rudder", deg(t.actuators[2]));
-    put("plots/fins/rudder_commanded", deg(c.command[2]));
+    put(series!("plots/radiance/l_min"), cfg.l_min);
+    put(series!("plots/shaft/applied"), t.actuators[0]);
+    put(series!("plots/shaft/commanded"), c.command[0]);
+    put(series!("plots/fins/stern"), deg(t.actuators[1]));
+    put(series!("plots/fins/stern_commanded"), deg(c.command[1]));
+    put(series!("plots/fins/rudder"), deg(t.actuators[2]));
+    put(series!("plots/fins/rudder_commanded"), deg(c.command[2]));
     put(
-        "plots/state_error/altitude",
+        series!("plots/state_error/altitude"),
         c.desired_altitude_m - t.altitude_m,
     );
     let speed = (t.nu[0].powi(2) + t.nu[1].powi(2) + t.nu[2].powi(2)).sqrt();
-    put("plots/state_error/speed", c.desired_speed_mps - speed);
     put(
-        "plots/state_error/pitch",
+        series!("plots/state_error/speed"),
+        c.desired_speed_mps - speed,
+    );
+    put(
+        series!("plots/state_error/pitch"),
         deg(wrap_pi(c.desired_pitch_rad - t.eta[4])),
     );
     put(
-        "plots/state_error/heading",
+        series!("plots/state_error/heading"),
         deg(wrap_pi(c.desired_heading_rad - t.eta[5])),
     );
-    put("plots/state_error/cross_track", c.cross_track_m);
-    put("plots/ekf_error/position/north", e.eta[0] - t.eta[0]);
-    put("plots/ekf_error/position/east", e.eta[1] - t.eta[1]);
-    put("plots/ekf_error/position/down", e.eta[2] - t.eta[2]);
+    put(series!("plots/state_error/cross_track"), c.cross_track_m);
     put(
-        "plots/ekf_error/attitude/roll",
+        series!("plots/ekf_error/position/north"),
+        e.eta[0] - t.eta[0],
+    );
+    put(
+        series!("plots/ekf_error/position/east"),
+        e.eta[1] - t.eta[1],
+    );
+    put(
+        series!("plots/ekf_error/position/down"),
+        e.eta[2] - t.eta[2],
+    );
+    put(
+        series!("plots/ekf_error/attitude/roll"),
         deg(wrap_pi(e.eta[3] - t.eta[3])),
     );
     put(
-        "plots/ekf_error/attitude/pitch",
+        series!("plots/ekf_error/attitude/pitch"),
         deg(wrap_pi(e.eta[4] - t.eta[4])),
     );
     put(
-        "plots/ekf_error/attitude/yaw",
+        series!("plots/ekf_error/attitude/yaw"),
         deg(wrap_pi(e.eta[5] - t.eta[5])),
     );
-    put("plots/ekf_error/velocity/u", e.nu[0] - t.nu[0]);
-    put("plots/ekf_error/velocity/v", e.nu[1] - t.nu[1]);
-    put("plots/ekf_error/velocity/w", e.nu[2] - t.nu[2]);
-    put("plots/ekf_error/rates/p", deg(e.nu[3] - t.nu[3]));
-    put("plots/ekf_error/rates/q", deg(e.nu[4] - t.nu[4]));
-    put("plots/ekf_error/rates/r", deg(e.nu[5] - t.nu[5]));
+    put(series!("plots/ekf_error/velocity/u"), e.nu[0] - t.nu[0]);
+    put(series!("plots/ekf_error/velocity/v"), e.nu[1] - t.nu[1]);
+    put(series!("plots/ekf_error/velocity/w"), e.nu[2] - t.nu[2]);
+    put(series!("plots/ekf_error/rates/p"), deg(e.nu[3] - t.nu[3]));
+    put(series!("plots/ekf_error/rates/q"), deg(e.nu[4] - t.nu[4]));
+    put(series!("plots/ekf_error/rates/r"), deg(e.nu[5] - t.nu[5]));
     if let Some(s) = &fr.depth {
-        put("plots/sensor_error/nav/depth", s.value - t.eta[2]);
+        put(series!("plots/sensor_error/nav/depth"), s.value - t.eta[2]);
     }
     if let Some(s) = &fr.heading {
         // Magnetic heading − true heading: −declination + noise (Fig. 4.2's constant bias).
         put(
-            "plots/sensor_error/nav/heading",
+            series!("plots/sensor_error/nav/heading"),
             deg(wrap_pi(s.value - t.eta[5])),
         );
     }
     if let Some(s) = &fr.dvl {
-        put("plots/sensor_error/dvl/u", s.value[0] - t.nu[0]);
-        put("plots/sensor_error/dvl/v", s.value[1] - t.nu[1]);
-        put("plots/sensor_error/dvl/w", s.value[2] - t.nu[2]);
+        put(series!("plots/sensor_error/dvl/u"), s.value[0] - t.nu[0]);
+        put(series!("plots/sensor_error/dvl/v"), s.value[1] - t.nu[1]);
+        put(series!("plots/sensor_error/dvl/w"), s.value[2] - t.nu[2]);
     }
     // The IMU sample taken at the end of the tick, against the truth at that instant.
     if let Some(imu) = fr.imu.iter().rev().find(|s| (s.t_s - t.t_s).abs() < 1e-9) {
         put(
-            "plots/sensor_error/gyro/p",
+            series!("plots/sensor_error/gyro/p"),
             deg(imu.gyro_radps[0] - t.nu[3]),
         );
         put(
-            "plots/sensor_error/gyro/q",
+            series!("plots/sensor_error/gyro/q"),
             deg(imu.gyro_radps[1] - t.nu[4]),
         );
         put(
-            "plots/sensor_error/gyro/r",
+            series!("plots/sensor_error/gyro/r"),
             deg(imu.gyro_radps[2] - t.nu[5]),
         );
         let a_true = match cfg.accel_specific_force_g {
             Some(g) => specific_force(&t.eta, &t.nu, &t.nu_dot, g),
             None => [t.nu_dot[0], t.nu_dot[1], t.nu_dot[2]],
         };
-        put("plots/sensor_error/accel/x", imu.accel_mps2[0] - a_true[0]);
-        put("plots/sensor_error/accel/y", imu.accel_mps2[1] - a_true[1]);
-        put("plots/sensor_error/accel/z", imu.accel_mps2[2] - a_true[2]);
+        put(
+            series!("plots/sensor_error/accel/x"),
+            imu.accel_mps2[0] - a_true[0],
+        );
+        put(
+            series!("plots/sensor_error/accel/y"),
+            imu.accel_mps2[1] - a_true[1],
+        );
+        put(
+            series!("plots/sensor_error/accel/z"),
+            imu.accel_mps2[2] - a_true[2],
+        );
     }
     if let Some(u) = &fr.uhi {
         put(
-            "plots/sensor_error/nav/uhi_altitude",
+            series!("plots/sensor_error/nav/uhi_altitude"),
             u.altitude_m - t.altitude_m,
         );
     }
     if let Some(mpc) = &c.mpc {
-        put("plots/mpc/status", status_code(mpc.status));
-        put("plots/mpc/iterations", f64::from(mpc.iterations));
-        put("plots/mpc/sqp_passes", f64::from(mpc.sqp_passes));
-        put("plots/mpc/fallbacks", mpc.fallbacks_total as f64);
+        put(series!("plots/mpc/status"), status_code(mpc.status));
+        put(series!("plots/mpc/iterations"), f64::from(mpc.iterations));
+        put(series!("plots/mpc/sqp_passes"), f64::from(mpc.sqp_passes));
+        put(series!("plots/mpc/fallbacks"), mpc.fallbacks_total as f64);
         if let Some(a) = mpc.predicted_altitude_m.last() {
-            put("plots/mpc/predicted_altitude_end", *a);
+            put(series!("plots/mpc/predicted_altitude_end"), *a);
         }
     }
-    put("plots/mission/phase", phase_code(m.phase));
-    put("plots/mission/mode", mode_code(c.mode));
+    put(series!("plots/mission/phase"), phase_code(m.phase));
+    put(series!("plots/mission/mode"), mode_code(c.mode));
     put(
-        "plots/mission/active_waypoint",
+        series!("plots/mission/active_waypoint"),
         f64::from(c.active_waypoint),
     );
-    put("plots/mission/state_of_charge", m.state_of_charge);
-    put("plots/mission/energy", t.energy_total_j / 3600.0);
-    v
+    put(series!("plots/mission/state_of_charge"), m.state_of_charge);
+    put(series!("plots/mission/energy"), t.energy_total_j / 3600.0);
 }
 
 #[cfg(test)]
@@ -429,6 +487,70 @@ mod tests {
                 s.path
             );
         }
+    }
+
+    fn config() -> RecorderConfig {
+        RecorderConfig {
+            scenario: "test".into(),
+            dt_s: 0.04,
+            ice: floe_plant::IceField::flat(2.0, None).unwrap(),
+            start_ned_m: [0.0; 3],
+            waypoints_ne_m: vec![],
+            waypoint_depth_m: 15.0,
+            acceptance_radius_m: 10.0,
+            l_min: 0.5,
+            hull_length_m: 1.6,
+            hull_radius_m: 0.095,
+            mpc_dt_s: 0.2,
+            declination_rad: 0.0,
+            accel_specific_force_g: None,
+            ice_mesh_spacing_m: 5.0,
+        }
+    }
+
+    /// The values come with their [`STYLES`] index, each series at most once and in STYLES
+    /// order (the recorder's columns are indexed by it), and each is the value of the path
+    /// the index names: the depth and radiance series of the golden samples, checked by hand.
+    #[test]
+    fn tick_values_name_their_series_by_style_index() {
+        use floe_schemas::golden;
+        let (t, fr, e, c, m) = (
+            golden::plant_truth(),
+            golden::sensor_frame(),
+            golden::state_estimate(),
+            golden::control_output(),
+            golden::mission_status(),
+        );
+        let d = TickData {
+            truth: &t,
+            frame: &fr,
+            estimate: &e,
+            control: &c,
+            mission: &m,
+        };
+        let mut got: Vec<(usize, f64)> = Vec::new();
+        tick_values(&d, &config(), |i, v| got.push((i, v)));
+        assert!(got.len() > 30, "{} values", got.len());
+        assert!(got.windows(2).all(|w| w[0].0 < w[1].0), "STYLES order");
+        let value = |path: &str| {
+            got.iter()
+                .find(|(i, _)| STYLES[*i].path == path)
+                .map(|(_, v)| *v)
+        };
+        assert_eq!(value("plots/depth/true"), Some(t.eta[2]));
+        assert_eq!(value("plots/depth/estimate"), Some(e.eta[2]));
+        assert_eq!(value("plots/radiance/l_min"), Some(0.5));
+        let uhi = fr.uhi.as_ref().expect("the golden frame has a UHI sample");
+        assert_eq!(value("plots/radiance/lamp"), Some(uhi.lamp_term));
+        assert_eq!(
+            value("plots/mission/state_of_charge"),
+            Some(m.state_of_charge)
+        );
+        assert_eq!(style_index("plots/depth/true"), 0);
+        assert_eq!(
+            STYLES[style_index("plots/mission/energy")].path,
+            "plots/mission/energy"
+        );
     }
 
     /// At rest and level, the accelerometer senses f = [0, 0, −g] (the config's doc).
