@@ -20,6 +20,7 @@
 
 pub mod blueprint;
 pub mod config;
+pub mod in_order;
 pub mod ned;
 pub mod observer;
 pub mod output;

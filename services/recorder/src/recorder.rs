@@ -21,8 +21,8 @@
 //!   — the MPC's predicted altitudes placed under the ice along track.
 //! - `plots/**` — the time series of [`crate::series`]; `events` — the text log.
 //!
-//! Per-tick series, poses and LOS beams are buffered in columns and sent with `send_columns`
-//! (one chunk per entity per flush) rather than one `log` call per value, which keeps the
+//! Per-tick series, poses and LOS beams are buffered in columns and sent as columns (one chunk
+//! per entity per flush, [`crate::in_order`]) rather than one `log` call per value, which keeps the
 //! recorder's cost per tick small next to the co-simulation's.
 
 use std::cell::Cell;
@@ -38,6 +38,7 @@ use rerun::components::{Color, RotationQuat};
 use rerun::datatypes::Quaternion;
 use rerun::{RecordingStream, TimeCell, TimeColumn, Timeline};
 
+use crate::in_order::send_in_order;
 use crate::ned::{circle_ned, quat_ned_from_body, view, viridis};
 use crate::series::{tick_values, TickData, STYLES};
 use crate::{RecorderConfig, RecorderError, MAX_MESH_SIDE};
@@ -634,7 +635,8 @@ impl Recorder {
             }
             let n = col.values.len();
             let col = std::mem::replace(col, Column::with_capacity(n));
-            self.rec.send_columns(
+            send_in_order(
+                &self.rec,
                 style.path,
                 time_columns(col.ticks, col.times_ns),
                 rerun::Scalars::new(col.values).columns_of_unit_batches()?,
@@ -642,7 +644,8 @@ impl Recorder {
         }
         let los = std::mem::take(&mut self.los);
         if !los.ticks.is_empty() {
-            self.rec.send_columns(
+            send_in_order(
+                &self.rec,
                 "world/los",
                 time_columns(los.ticks, los.times_ns),
                 rerun::LineStrips3D::update_fields()
@@ -654,7 +657,8 @@ impl Recorder {
             if p.ticks.is_empty() {
                 continue;
             }
-            self.rec.send_columns(
+            send_in_order(
+                &self.rec,
                 path,
                 time_columns(p.ticks, p.times_ns),
                 rerun::Transform3D::update_fields()
