@@ -261,7 +261,8 @@ pub fn replay(a: ReplayArgs) -> Result<i32> {
             .unwrap_or_default()
     );
     let mut rec = if a.to_rrd.is_some() || streaming {
-        Some(services::open_recorder(&s, &base, a.to_rrd.clone(), &a.viewer, &id)?.in_process())
+        let ice = services::ice_field(&s, &base)?;
+        Some(services::open_recorder(&s, ice, a.to_rrd.clone(), &a.viewer, &id)?.in_process())
     } else {
         None
     };

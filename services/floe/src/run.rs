@@ -117,9 +117,20 @@ pub fn set_seed(s: &mut Scenario, seed: u64) {
 
 /// The five services of `s` built for an in-process run, in roster order.
 pub fn build_all(s: &Scenario, base: &Path) -> Result<Vec<Box<dyn Participant>>> {
+    build_all_with_ice(s, base, None)
+}
+
+/// [`build_all`], the plant with `ice` when given (see [`services::build_with_ice`]).
+pub fn build_all_with_ice(
+    s: &Scenario,
+    base: &Path,
+    mut ice: Option<floe_plant::IceField>,
+) -> Result<Vec<Box<dyn Participant>>> {
     SERVICES
         .iter()
-        .map(|n| services::build(s, base, n))
+        .map(|n| {
+            services::build_with_ice(s, base, n, if *n == "plant" { ice.take() } else { None })
+        })
         .collect()
 }
 
@@ -215,7 +226,8 @@ fn recorder_service(a: &ServiceArgs, s: &Scenario, base: &Path, session: &str) -
     }
     let dir = a.out.clone().unwrap_or_else(|| default_dir(s, session));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let mut rec = services::open_recorder(s, base, Some(dir.join(RECORDING)), &a.viewer, session)?;
+    let ice = services::ice_field(s, base)?;
+    let mut rec = services::open_recorder(s, ice, Some(dir.join(RECORDING)), &a.viewer, session)?;
     let watch = if a.exit_with_mission {
         Some(crate::router::MissionWatch::start(&a.bus.options(session))?)
     } else {
@@ -685,21 +697,38 @@ fn run_inner(a: RunArgs) -> Result<i32> {
     let mut writer = RunWriter::create(&dir, &s, !a.quiet)?;
     let recorder_on = !a.no_recorder;
     let roster = services::roster(services::observers(recorder_on && !a.in_process));
-    // In-process the recorder is a sink of this process; distributed it is its own process.
-    let in_recorder = if recorder_on && a.in_process {
-        Some(
-            services::open_recorder(&s, &base, Some(dir.join(RECORDING)), &a.viewer, &session)?
-                .in_process(),
-        )
+    // In-process the wall time starts before the ice field, which the plant and the recorder
+    // share (made once), so it covers building the services as distributed and as before.
+    let t_build = Instant::now();
+    let mut ice = if a.in_process {
+        Some(services::ice_field(&s, &base)?)
     } else {
         None
     };
-    let t0 = Instant::now();
+    // In-process the recorder is a sink of this process; distributed it is its own process.
+    let in_recorder = match &ice {
+        Some(ice) if recorder_on => Some(
+            services::open_recorder(
+                &s,
+                ice.clone(),
+                Some(dir.join(RECORDING)),
+                &a.viewer,
+                &session,
+            )?
+            .in_process(),
+        ),
+        _ => None,
+    };
+    let t0 = if a.in_process {
+        t_build
+    } else {
+        Instant::now()
+    };
     // Where a distributed run's processes run, and what the kernel says they may use.
     let mut placement: Option<Placement> = None;
     let mut placed: Vec<(String, Option<String>)> = Vec::new();
     let result = if a.in_process {
-        let mut parts = build_all(&s, &base)?;
+        let mut parts = build_all_with_ice(&s, &base, ice.take())?;
         // The files and the recording are made on other threads (the services' steps are
         // this thread's); the wall time includes their last ticks and closing the files.
         let mut sinks = SinkThreads::start(writer, in_recorder)?;

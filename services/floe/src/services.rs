@@ -133,12 +133,29 @@ pub fn supervisor(s: &Scenario) -> Result<floe_supervisor::shell::SupervisorShel
 
 /// Builds one service's participant.
 pub fn build(s: &Scenario, base: &std::path::Path, name: &str) -> Result<Box<dyn Participant>> {
+    build_with_ice(s, base, name, None)
+}
+
+/// [`build`], the plant with `ice` when given (the scenario's field, made once for a run whose
+/// plant and recorder share a process) instead of generating or reading it again.
+pub fn build_with_ice(
+    s: &Scenario,
+    base: &std::path::Path,
+    name: &str,
+    ice: Option<floe_plant::IceField>,
+) -> Result<Box<dyn Participant>> {
     let init = initial_state(s);
     Ok(match name {
-        "plant" => Box::new(
-            floe_plant::shell::PlantShell::new(&s.plant, ice_field(s, base)?, init)
-                .map_err(|e| anyhow!("plant: {e}"))?,
-        ),
+        "plant" => {
+            let ice = match ice {
+                Some(ice) => ice,
+                None => ice_field(s, base)?,
+            };
+            Box::new(
+                floe_plant::shell::PlantShell::new(&s.plant, ice, init)
+                    .map_err(|e| anyhow!("plant: {e}"))?,
+            )
+        }
         "sensors" => Box::new(
             floe_sensors::shell::SensorsShell::new(&s.sensors, s.scenario.seed, declination(s)?)
                 .map_err(|e| anyhow!("sensors: {e}"))?,
@@ -200,16 +217,17 @@ pub fn observers(recorder: bool) -> Vec<String> {
     }
 }
 
-/// The recorder's static context (ice, waypoints, hull, reference lines) from a scenario.
+/// The recorder's static context (ice, waypoints, hull, reference lines) from a scenario and
+/// its ice field ([`ice_field`]).
 pub fn recorder_config(
     s: &Scenario,
-    base: &std::path::Path,
+    ice: floe_plant::IceField,
 ) -> Result<floe_recorder::RecorderConfig> {
     let los = &s.controller.los;
     Ok(floe_recorder::RecorderConfig {
         scenario: s.scenario.name.clone(),
         dt_s: s.scenario.dt_s,
-        ice: ice_field(s, base)?,
+        ice,
         start_ned_m: s.mission.start_ned_m,
         waypoints_ne_m: los.waypoints_ne_m.clone(),
         waypoint_depth_m: s.mission.start_ned_m[2],
@@ -246,7 +264,7 @@ pub struct ViewerArgs {
 /// printed as one note line each on stderr; nothing here fails for a missing viewer.
 pub fn open_recorder(
     s: &Scenario,
-    base: &std::path::Path,
+    ice: floe_plant::IceField,
     rrd: Option<std::path::PathBuf>,
     v: &ViewerArgs,
     recording_id: &str,
@@ -268,7 +286,7 @@ pub fn open_recorder(
     for note in &opened.notes {
         eprintln!("floe: {note}");
     }
-    let r = floe_recorder::Recorder::new(opened.stream, recorder_config(s, base)?, s.dt_ns())
+    let r = floe_recorder::Recorder::new(opened.stream, recorder_config(s, ice)?, s.dt_ns())
         .map_err(|e| anyhow!("recorder: {e}"))?;
     Ok(if opened.live { r.with_live_viewer() } else { r })
 }
