@@ -697,8 +697,8 @@ fn run_inner(a: RunArgs) -> Result<i32> {
     let mut writer = RunWriter::create(&dir, &s, !a.quiet)?;
     let recorder_on = !a.no_recorder;
     let roster = services::roster(services::observers(recorder_on && !a.in_process));
-    // In-process the wall time starts before the ice field, which the plant and the recorder
-    // share (made once), so it covers building the services as distributed and as before.
+    // In-process, the wall time starts before the ice field is made (once: the plant and the
+    // recorder share it), so that it still covers building the services.
     let t_build = Instant::now();
     let mut ice = if a.in_process {
         Some(services::ice_field(&s, &base)?)
