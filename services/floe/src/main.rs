@@ -3,6 +3,7 @@
 
 mod bench;
 mod cli;
+mod cpu;
 mod csvnum;
 mod inject;
 mod launch;
@@ -36,30 +37,8 @@ fn init_log() {
     }
 }
 
-/// The instruction sets this build was compiled for (`.cargo/config.toml`: x86-64-v3) that the
-/// CPU does not have. Running on without them would end in SIGILL somewhere in the physics, so
-/// `main` stops first with a message that names them.
-#[cfg(target_arch = "x86_64")]
-fn missing_cpu_features() -> Vec<&'static str> {
-    let mut missing = Vec::new();
-    macro_rules! need {
-        ($($f:tt),*) => {$(
-            if cfg!(target_feature = $f) && !std::arch::is_x86_feature_detected!($f) {
-                missing.push($f);
-            }
-        )*};
-    }
-    need!("avx", "avx2", "fma", "bmi1", "bmi2", "f16c", "lzcnt", "movbe");
-    missing
-}
-
-#[cfg(not(target_arch = "x86_64"))]
-fn missing_cpu_features() -> Vec<&'static str> {
-    Vec::new()
-}
-
 fn main() {
-    let missing = missing_cpu_features();
+    let missing = cpu::missing_features();
     if !missing.is_empty() {
         eprintln!(
             "floe: this build uses CPU instructions this machine lacks ({}): it was compiled for \
