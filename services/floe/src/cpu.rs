@@ -25,13 +25,13 @@ type Feature = (&'static str, bool, fn(&CpuWords) -> bool);
 /// Each feature of x86-64-v3, with where CPUID reports it.
 const FEATURES: [Feature; 8] = [
     ("avx", cfg!(target_feature = "avx"), |w| {
-        bit(w.leaf1_ecx, 28) && bit(w.leaf1_ecx, 27) && w.xcr0 & 0b110 == 0b110
+        bit(w.leaf1_ecx, 28) && os_saves_avx(w)
     }),
     ("avx2", cfg!(target_feature = "avx2"), |w| {
-        bit(w.leaf7_ebx, 5) && w.xcr0 & 0b110 == 0b110
+        bit(w.leaf7_ebx, 5) && os_saves_avx(w)
     }),
     ("fma", cfg!(target_feature = "fma"), |w| {
-        bit(w.leaf1_ecx, 12) && w.xcr0 & 0b110 == 0b110
+        bit(w.leaf1_ecx, 12) && os_saves_avx(w)
     }),
     ("f16c", cfg!(target_feature = "f16c"), |w| {
         bit(w.leaf1_ecx, 29)
@@ -49,6 +49,12 @@ const FEATURES: [Feature; 8] = [
         bit(w.ext1_ecx, 5)
     }),
 ];
+
+/// The OS has enabled XSAVE (OSXSAVE) and saves the SSE and AVX registers (XCR0 bits 1, 2):
+/// without it no AVX instruction, AVX2 and FMA included, may run.
+fn os_saves_avx(w: &CpuWords) -> bool {
+    bit(w.leaf1_ecx, 27) && w.xcr0 & 0b110 == 0b110
+}
 
 fn bit(word: u32, i: u32) -> bool {
     word >> i & 1 == 1

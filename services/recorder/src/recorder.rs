@@ -21,9 +21,9 @@
 //!   — the MPC's predicted altitudes placed under the ice along track.
 //! - `plots/**` — the time series of [`crate::series`]; `events` — the text log.
 //!
-//! Per-tick series, poses and LOS beams are buffered in columns and sent as columns (one chunk
-//! per entity per flush, [`crate::in_order`]) rather than one `log` call per value, which keeps the
-//! recorder's cost per tick small next to the co-simulation's.
+//! Per-tick series, poses and LOS beams are buffered in columns and sent as columns (one
+//! chunk per entity per flush, [`crate::in_order`]) rather than one `log` call per value,
+//! which keeps the recorder's cost per tick small next to the co-simulation's.
 
 use std::cell::Cell;
 use std::collections::BTreeMap;
