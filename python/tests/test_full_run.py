@@ -1,7 +1,7 @@
 """The full uhi-general mission (1000 s, 25 001 ticks) over Zenoh with the Python controller in
 the loop (scenarios/python/uhi-general-python.toml) completes the protocol and writes its report,
 and — because the Python port reproduces the Rust controller bit for bit — the run is the same
-run as the all-Rust one: same digest (SHA-256 over every sample), same outcome, same metrics."""
+run as the all-Rust one: same digest (XXH3-128 over every sample), same outcome, same metrics."""
 
 from __future__ import annotations
 

@@ -260,7 +260,7 @@ pub struct ClockDeliveries {
 pub struct RunSummary {
     /// Last complete tick (None when not even tick 0 completed).
     pub last_tick: Option<u64>,
-    /// Hex SHA-256 over every sample of complete ticks (empty when the collector's digest only
+    /// Hex XXH3-128 over every sample of complete ticks (empty when the collector's digest only
     /// counts: [`crate::RunDigest::counting_only`], the recorder's observer).
     pub digest: String,
     /// Samples in the digest.

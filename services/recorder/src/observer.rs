@@ -182,7 +182,7 @@ pub fn run_observer(
 
     let mut rej = Rejections::default();
     let mut collector = TickCollector::new(last_tick, dt_ns);
-    // The run's digest is the clock's; the observer only counts (no SHA-256 per sample).
+    // The run's digest is the clock's; the observer only counts (no hashing per sample).
     collector.digest = floe_bus::RunDigest::counting_only();
     let mut alive: BTreeSet<String> = BTreeSet::new();
     let mut needed: BTreeSet<String> = roster.members().into_iter().collect();
