@@ -9,7 +9,7 @@
 //!
 //! The digest tells runs apart; it is not a signature. XXH3-128 (non-cryptographic, 128 bits)
 //! replaced SHA-256 here: a thesis mission hashes ≈ 2 kB a tick, and SHA-256 (with the CPU's
-//! SHA extensions) was 9 % of an in-process run's stepping thread; XXH3 over the tick's bytes
+//! SHA extensions) was 7–9 % of an in-process run's stepping thread; XXH3 over the tick's bytes
 //! in one write costs about a sixth of it (docs/performance.md, 2026-12-24 22:00–00:00 UTC).
 
 use std::collections::BTreeMap;
