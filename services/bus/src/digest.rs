@@ -77,12 +77,7 @@ impl RunDigest {
                 let b = &mut self.tick_bytes;
                 b.clear();
                 for (key, flags, payload) in samples {
-                    b.extend_from_slice(&tick.to_le_bytes());
-                    b.extend_from_slice(&(key.len() as u64).to_le_bytes());
-                    b.extend_from_slice(key.as_bytes());
-                    b.extend_from_slice(&flags.to_le_bytes());
-                    b.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-                    b.extend_from_slice(payload);
+                    lay_out(b, tick, key, flags, payload);
                     self.samples += 1;
                 }
                 h.write(b);
@@ -110,6 +105,16 @@ impl RunDigest {
             .map(|h| format!("{:032x}", h.finish_128()))
             .unwrap_or_default()
     }
+}
+
+/// Appends one sample's bytes as the module doc lays them out.
+fn lay_out(b: &mut Vec<u8>, tick: u64, key: &str, flags: u32, payload: &[u8]) {
+    b.extend_from_slice(&tick.to_le_bytes());
+    b.extend_from_slice(&(key.len() as u64).to_le_bytes());
+    b.extend_from_slice(key.as_bytes());
+    b.extend_from_slice(&flags.to_le_bytes());
+    b.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    b.extend_from_slice(payload);
 }
 
 #[cfg(test)]
@@ -162,7 +167,8 @@ mod tests {
     }
 
     /// A tick's samples in one write or each tick's bytes split across writes: the stream,
-    /// not how it was cut, makes the digest (the streaming hasher's buffering is exact).
+    /// not how it was cut, makes the digest (the streaming hasher's buffering is exact). The
+    /// layout itself is checked against literal bytes in the test above.
     #[test]
     fn the_digest_is_over_the_stream_of_ticks() {
         let mut d = RunDigest::new();
@@ -170,14 +176,8 @@ mod tests {
         for t in 0..40u64 {
             let p: Vec<u8> = (0..(t * 37 % 300) as u8).collect();
             d.absorb_tick_iter(t, [("a/x", 0, &p[..]), ("b/y", 1, &p[..p.len() / 2])]);
-            for (k, f, q) in [("a/x", 0u32, &p[..]), ("b/y", 1, &p[..p.len() / 2])] {
-                all.extend_from_slice(&t.to_le_bytes());
-                all.extend_from_slice(&(k.len() as u64).to_le_bytes());
-                all.extend_from_slice(k.as_bytes());
-                all.extend_from_slice(&f.to_le_bytes());
-                all.extend_from_slice(&(q.len() as u64).to_le_bytes());
-                all.extend_from_slice(q);
-            }
+            lay_out(&mut all, t, "a/x", 0, &p);
+            lay_out(&mut all, t, "b/y", 1, &p[..p.len() / 2]);
         }
         assert_eq!(d.hex(), format!("{:032x}", XxHash3_128::oneshot(&all)));
         assert_eq!((d.samples(), d.ticks()), (80, 40));
