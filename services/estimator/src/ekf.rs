@@ -702,7 +702,8 @@ mod tests {
 
     /// The fast positive-definiteness decision is nalgebra's Cholesky decision, on SPD
     /// matrices with many exact zeros (of both signs, the thesis filter's decoupled blocks),
-    /// on indefinite and singular ones, and on non-finite ones.
+    /// on indefinite, singular and unsymmetric ones (nalgebra reads the lower triangle), and
+    /// on non-finite ones.
     #[test]
     fn positive_definite_is_the_cholesky_decision() {
         let mut seed = 11_u64;
@@ -728,6 +729,8 @@ mod tests {
             }
             let want = Cholesky::new(p).is_some();
             assert_eq!(positive_definite(&p), want, "case {case}: {p}");
+            // With finite values the fast path alone decides (nalgebra is never needed).
+            assert_eq!(fast_positive_definite(&p), want, "case {case}: {p}");
             if want {
                 spd += 1;
             } else {
