@@ -27,7 +27,8 @@
 //!    empty calls, is subtracted from every step. The plant alone (issue 10's "plant alone")
 //!    is also timed in its own loop on the mission's commands ([`plant_alone`]): the same
 //!    participant and workload, without the other services between its steps;
-//! 4. `floe sweep` of `--sweep-seeds` seeds of `uhi-risk-willing` with one and with two jobs;
+//! 4. `floe sweep` of `--sweep-seeds` seeds of `uhi-risk-willing` with one and with two jobs,
+//!    in `--sweep-pairs` pairs (the order alternating), the speed-up the median over the pairs;
 //! 5. the peak resident memory (VmHWM at exit) of each service process and of the clock in the
 //!    distributed `uhi-general` run;
 //! 6. the real-time factor of uhi-general with and without the Rerun recorder
@@ -968,27 +969,44 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     let floor = h.floor();
     let hops = crate::services::roster(vec![]).critical_hops();
 
-    // 4. Sweep scaling.
-    let sweep_args = |jobs: usize| crate::sweep::SweepArgs {
+    // 4. Sweep scaling, in pairs: one pair's halves meet different minutes of a shared VM.
+    let sweep_args = |jobs: usize, pair: usize| crate::sweep::SweepArgs {
         scenario: scen("uhi-risk-willing"),
         seeds: a.sweep_seeds,
         seed0: None,
         jobs: Some(jobs),
         grid: vec![],
         duration: a.sweep_duration,
-        out: Some(out.join(format!("sweep-jobs{jobs}"))),
+        out: Some(out.join(format!("sweep-pair{}-jobs{jobs}", pair + 1))),
         quiet: true,
     };
-    eprintln!(
-        "floe bench: floe sweep uhi-risk-willing, {} seeds, --jobs 1 then 2",
-        a.sweep_seeds
-    );
-    let sweep1 = crate::sweep::sweep(&sweep_args(1))?;
-    let sweep2 = crate::sweep::sweep(&sweep_args(2))?;
-    if let Some(why) = sweep1.interrupted.as_ref().or(sweep2.interrupted.as_ref()) {
-        anyhow::bail!("floe bench: the sweep was {why}");
+    let mut sweep_pairs = vec![];
+    for i in 0..a.sweep_pairs.max(1) {
+        eprintln!(
+            "floe bench: floe sweep uhi-risk-willing, {} seeds, --jobs 1 / --jobs 2, pair {} of {}",
+            a.sweep_seeds,
+            i + 1,
+            a.sweep_pairs.max(1)
+        );
+        let (one, two) = alternating_pair(i, |first| {
+            crate::sweep::sweep(&sweep_args(if first { 1 } else { 2 }, i))
+        })?;
+        if let Some(why) = one.interrupted.as_ref().or(two.interrupted.as_ref()) {
+            anyhow::bail!("floe bench: the sweep was {why}");
+        }
+        sweep_pairs.push((one, two));
     }
-    let speedup = sweep1.wall_s / sweep2.wall_s.max(1e-9);
+    let sweep_pick = |f: fn(&(crate::sweep::SweepResult, crate::sweep::SweepResult)) -> f64| {
+        median(&sweep_pairs.iter().map(f).collect::<Vec<_>>())
+    };
+    let speedups: Vec<f64> = sweep_pairs
+        .iter()
+        .map(|(one, two)| one.wall_s / two.wall_s.max(1e-9))
+        .collect();
+    let speedup = median(&speedups);
+    let speedup_min = speedups.iter().cloned().fold(f64::INFINITY, f64::min);
+    let speedup_max = speedups.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let jobs2_cpu_over_wall = sweep_pick(|(_, two)| two.cpu_s / two.wall_s.max(1e-9));
 
     // 5. Memory.
     let mut rss: Vec<(String, u64)> = vec![];
@@ -1142,12 +1160,12 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
         yes(mpc_p99 <= 2e-3)
     ));
     line(format!(
-        "| sweep {} seeds uhi-risk-willing{}: --jobs 1 / --jobs 2 | {:.2} s / {:.2} s = {speedup:.2}× (CPU {:.2}× wall with 2 jobs) | ≥ 1.8× | {} |",
+        "| sweep {} seeds uhi-risk-willing{}: --jobs 1 / --jobs 2, median of {} pairs | {:.2} s / {:.2} s (medians), speed-up {speedup:.2}× (pairs {speedup_min:.2} … {speedup_max:.2}×; CPU {jobs2_cpu_over_wall:.2}× wall with 2 jobs) | ≥ 1.8× | {} |",
         a.sweep_seeds,
         a.sweep_duration.map(|d| format!(" ({d} s)")).unwrap_or_default(),
-        sweep1.wall_s,
-        sweep2.wall_s,
-        sweep2.cpu_s / sweep2.wall_s.max(1e-9),
+        sweep_pairs.len(),
+        sweep_pick(|(one, _)| one.wall_s),
+        sweep_pick(|(_, two)| two.wall_s),
         yes(speedup >= 1.8)
     ));
     for (name, kb) in &rss {
@@ -1214,8 +1232,12 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
                 "placed_rtf": p.rtf, "placed_cpu_s": p.cpu_s, "off_rtf": o.rtf,
                 "off_cpu_s": o.cpu_s, "digest_equal": p.digest == o.digest })).collect::<Vec<_>>() },
         "sweep": { "seeds": a.sweep_seeds, "duration_s": a.sweep_duration,
-            "jobs1_wall_s": sweep1.wall_s, "jobs2_wall_s": sweep2.wall_s, "speedup": speedup,
-            "jobs2_cpu_over_wall": sweep2.cpu_s / sweep2.wall_s.max(1e-9) },
+            "speedup": speedup, "speedup_min": speedup_min, "speedup_max": speedup_max,
+            "jobs2_cpu_over_wall": jobs2_cpu_over_wall,
+            "pairs": sweep_pairs.iter().map(|(one, two)| serde_json::json!({
+                "jobs1_wall_s": one.wall_s, "jobs1_cpu_s": one.cpu_s,
+                "jobs2_wall_s": two.wall_s, "jobs2_cpu_s": two.cpu_s,
+                "speedup": one.wall_s / two.wall_s.max(1e-9) })).collect::<Vec<_>>() },
         "peak_rss_kb": rss.iter().map(|(n, k)| (n.clone(), serde_json::json!(k))).collect::<serde_json::Map<_, _>>(),
         "recorder": rec_cost.iter().map(|r| serde_json::json!({
             "run": r.how, "cost_median": r.median, "cost_min": r.min, "cost_max": r.max,

@@ -238,6 +238,10 @@ pub struct BenchArgs {
     /// The suite: mission duration override of the sweep [s] (default: the scenario's).
     #[arg(long)]
     pub sweep_duration: Option<f64>,
+    /// The suite: pairs of that sweep (`--jobs 1`, `--jobs 2`), back to back with the order
+    /// alternating; the speed-up reported is the median over the pairs.
+    #[arg(long, default_value_t = 3)]
+    pub sweep_pairs: usize,
     /// The suite: with/without-recorder pairs of uhi-general, distributed (each pair ≈ 70 s);
     /// in-process runs twice as many. The cost reported is the median over the pairs. As many
     /// placed / `--placement off` pairs of the distributed run without the recorder.
