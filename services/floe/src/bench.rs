@@ -673,14 +673,23 @@ impl RecorderCost {
             })
             .collect();
         let costs: Vec<f64> = pairs.iter().map(|p| p.cost).collect();
+        let (min, max) = range(&costs);
         RecorderCost {
             how,
             median: median(&costs),
-            min: costs.iter().copied().fold(f64::INFINITY, f64::min),
-            max: costs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            min,
+            max,
             pairs,
         }
     }
+}
+
+/// The smallest and the largest value (∞ and −∞ for none).
+fn range(xs: &[f64]) -> (f64, f64) {
+    xs.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+            (lo.min(x), hi.max(x))
+        })
 }
 
 /// The median (the mean of the middle two for an even count); NaN for none.
@@ -948,11 +957,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
     let pick = |f: fn(&(MissionRun, MissionRun)) -> f64| {
         median(&placement_pairs.iter().map(f).collect::<Vec<_>>())
     };
-    let gain_min = placement_gain.iter().cloned().fold(f64::INFINITY, f64::min);
-    let gain_max = placement_gain
-        .iter()
-        .cloned()
-        .fold(f64::NEG_INFINITY, f64::max);
+    let (gain_min, gain_max) = range(&placement_gain);
     // Cost as a share of the real-time factor without the recorder (≤ 0: no measurable cost).
     let cost = |with: &MissionRun, bare: &MissionRun| 1.0 - with.rtf / bare.rtf.max(1e-9);
     let rec_cost: Vec<RecorderCost> = pairs
@@ -1004,8 +1009,7 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
         .map(|(one, two)| one.wall_s / two.wall_s.max(1e-9))
         .collect();
     let speedup = median(&speedups);
-    let speedup_min = speedups.iter().cloned().fold(f64::INFINITY, f64::min);
-    let speedup_max = speedups.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let (speedup_min, speedup_max) = range(&speedups);
     let jobs2_cpu_over_wall = sweep_pick(|(_, two)| two.cpu_s / two.wall_s.max(1e-9));
 
     // 5. Memory.
