@@ -1238,10 +1238,10 @@ pub fn suite(a: &BenchArgs) -> anyhow::Result<i32> {
         "sweep": { "seeds": a.sweep_seeds, "duration_s": a.sweep_duration,
             "speedup": speedup, "speedup_min": speedup_min, "speedup_max": speedup_max,
             "jobs2_cpu_over_wall": jobs2_cpu_over_wall,
-            "pairs": sweep_pairs.iter().map(|(one, two)| serde_json::json!({
+            "pairs": sweep_pairs.iter().zip(&speedups).map(|((one, two), speedup)| serde_json::json!({
                 "jobs1_wall_s": one.wall_s, "jobs1_cpu_s": one.cpu_s,
                 "jobs2_wall_s": two.wall_s, "jobs2_cpu_s": two.cpu_s,
-                "speedup": one.wall_s / two.wall_s.max(1e-9) })).collect::<Vec<_>>() },
+                "speedup": speedup })).collect::<Vec<_>>() },
         "peak_rss_kb": rss.iter().map(|(n, k)| (n.clone(), serde_json::json!(k))).collect::<serde_json::Map<_, _>>(),
         "recorder": rec_cost.iter().map(|r| serde_json::json!({
             "run": r.how, "cost_median": r.median, "cost_min": r.min, "cost_max": r.max,
